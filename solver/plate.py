@@ -1,0 +1,500 @@
+"""Rayleigh-Ritz modal analysis of free (FFFF) rectangular slabs, optionally on discrete springs.
+
+The pipeline reads like the mathematics (SPEC §1.2-1.5):
+
+    beam functions (``solver.beams``)  →  1-D integrals  →  Ritz matrices K, M  →  eigen-solution
+
+Every trial function is a product ``F(x) G(y)`` of 1-D functions, so each 2-D energy integral is the
+product of two 1-D integrals and each block of K and M is a Kronecker product of 1-D Gram matrices.
+The energies are written once as lists of bilinear terms (:func:`mindlin_forms`,
+:func:`kirchhoff_forms`); the same assembly serves both plate theories and both methods.
+
+``method="coupled"`` solves the full generalized eigenproblem ``K a = ω² M a``.
+``method="decoupled"`` keeps only the couplings inside one index pair (m, n) — the paper's 3×3 problem
+per (m, n) for the Mindlin plate (Eqs. 24-27) and the Rayleigh quotient of Eq. B8 for the thin plate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+
+from .beams import BeamFunctions, count_roots_below_cutoff, free_free_beam_functions, timoshenko_parameters
+from .slab import Slab, SpringSupport
+
+__all__ = [
+    "FunctionSet",
+    "PlateBasis",
+    "PlateModes",
+    "default_terms",
+    "kirchhoff_forms",
+    "mindlin_forms",
+    "modal_analysis",
+    "plate_basis",
+]
+
+Theory = Literal["mindlin", "kirchhoff"]
+Method = Literal["coupled", "decoupled"]
+# A term of an energy density: (field, order of x-derivative, order of y-derivative).
+Term = tuple[str, int, int]
+
+
+# --------------------------------------------------------------------------------------------------
+# 1-D function sets and the tensor-product basis
+
+
+@dataclass(frozen=True)
+class FunctionSet:
+    """Functions ``f_i(ξ)`` on ``0 ≤ ξ ≤ 1`` used along one direction for one field.
+
+    Attributes
+    ----------
+    evaluate : callable ``(xi, derivative) -> ndarray (n, len(xi))``, derivatives with respect to ξ
+    length : the physical length the set is mapped onto, m
+    index : 1-based beam-function number of each member (m or n of the paper)
+    """
+
+    evaluate: Callable[[np.ndarray, int], np.ndarray]
+    length: float
+    index: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def at(self, x: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """Values (``derivative`` = 0) or physical derivatives ``d^j/dx^j`` at physical ``x`` (m)."""
+        xi = np.asarray(x, dtype=float) / self.length
+        return self.evaluate(xi, derivative) / self.length**derivative
+
+    @cached_property
+    def parity(self) -> np.ndarray:
+        """+1 / −1 for members symmetric / antisymmetric about the middle of the span."""
+        xi = np.array([0.1234, 0.3141, 0.4321])
+        f, fr = self.evaluate(xi, 0), self.evaluate(1.0 - xi, 0)
+        return np.where(np.abs(f - fr).sum(axis=1) <= np.abs(f + fr).sum(axis=1), 1, -1)
+
+
+def _deflection_set(beam: BeamFunctions) -> FunctionSet:
+    return FunctionSet(beam.X, beam.length, np.arange(1, beam.n_terms + 1))
+
+
+def _legendre_set(degrees: Sequence[int], length: float) -> FunctionSet:
+    """Shifted Legendre polynomials ``P_k(2ξ − 1)``: enrichment functions (index 0 marks them)."""
+    degrees = list(degrees)
+    coeffs = [np.eye(max(degrees) + 1)[k] for k in degrees]
+
+    def evaluate(xi: np.ndarray, d: int) -> np.ndarray:
+        t = 2.0 * np.asarray(xi) - 1.0
+        return np.array([np.polynomial.legendre.legval(t, np.polynomial.legendre.legder(c, d)) * 2.0**d
+                         if d else np.polynomial.legendre.legval(t, c) for c in coeffs]).reshape(len(coeffs), -1)
+
+    return FunctionSet(evaluate, length, np.zeros(len(degrees), dtype=int))
+
+
+def _join(*sets: FunctionSet) -> FunctionSet:
+    """One set made of the members of several sets, in order."""
+    sets = [s for s in sets if len(s)]
+    return FunctionSet(lambda xi, d: np.vstack([s.evaluate(xi, d) for s in sets]), sets[0].length,
+                       np.concatenate([s.index for s in sets]))
+
+
+def _rotation_set(beam: BeamFunctions) -> FunctionSet:
+    """The Ψ functions without Ψ1 ≡ 0 (the translation mode carries no rotation)."""
+    return FunctionSet(lambda xi, d: beam.Psi(xi, d)[1:], beam.length, np.arange(2, beam.n_terms + 1))
+
+
+@dataclass(frozen=True)
+class PlateBasis:
+    """Tensor-product trial functions of each field: ``field -> (set along x, set along y)``.
+
+    Degrees of freedom are ordered field by field (in ``fields`` order), and inside a field by the
+    x-index first: ``dof = offset[field] + i * len(set_y) + j``.
+    """
+
+    fields: dict[str, tuple[FunctionSet, FunctionSet]]
+
+    @cached_property
+    def offsets(self) -> dict[str, slice]:
+        out, start = {}, 0
+        for name, (fx, fy) in self.fields.items():
+            out[name] = slice(start, start + len(fx) * len(fy))
+            start += len(fx) * len(fy)
+        return out
+
+    @property
+    def size(self) -> int:
+        return sum(len(fx) * len(fy) for fx, fy in self.fields.values())
+
+    @cached_property
+    def index_pairs(self) -> np.ndarray:
+        """(m, n) of every degree of freedom, shape (size, 2)."""
+        return np.vstack([
+            np.column_stack([np.repeat(fx.index, len(fy)), np.tile(fy.index, len(fx))])
+            for fx, fy in self.fields.values()
+        ])
+
+    @cached_property
+    def symmetry_class(self) -> np.ndarray:
+        """Parity class (0..3) of the deflection that each degree of freedom belongs to.
+
+        A rotation ψx ~ −∂w/∂x has the opposite x-parity to the deflection it goes with, ψy the
+        opposite y-parity; on a doubly symmetric slab the four classes do not couple.
+        """
+        flips = {"w": (1, 1), "psix": (-1, 1), "psiy": (1, -1)}
+        classes = []
+        for name, (fx, fy) in self.fields.items():
+            sx, sy = flips[name]
+            px = np.repeat(sx * fx.parity, len(fy))
+            py = np.tile(sy * fy.parity, len(fx))
+            classes.append((px < 0) * 2 + (py < 0))
+        return np.concatenate(classes)
+
+    def field_values(self, name: str, x: np.ndarray, y: np.ndarray, dx: int = 0, dy: int = 0) -> np.ndarray:
+        """Trial functions of ``name`` at points ``(x, y)``: shape (n_points, n_dof_of_field)."""
+        fx, fy = self.fields[name]
+        vx = fx.at(x, dx)  # (nx, P)
+        vy = fy.at(y, dy)  # (ny, P)
+        return (vx[:, None, :] * vy[None, :, :]).reshape(len(fx) * len(fy), -1).T
+
+
+def default_terms(slab: Slab, mindlin: bool = True, n_modes: int = 20) -> tuple[int, int]:
+    """Default basis size ``(Nx, Ny)``: beam functions along x and y, the two rigid ones included.
+
+    Chosen (see ``docs/validation.md``) so that the first ``n_modes`` elastic frequencies of the
+    coupled, enriched model lie within 0.1 % of the converged values for 1 ≤ L/W ≤ 8 and
+    0.05 ≤ h/W ≤ 0.25: about two beam functions per unit of aspect ratio along the length, eight
+    across, more for more modes; for the Mindlin plate never more than the beam has below its
+    second-spectrum cut-off (the enrichment polynomials take over there).
+    """
+    scale = max(1.0, np.sqrt(n_modes / 20.0))
+    nx = int(np.clip(np.ceil((6 + 2 * slab.aspect_ratio) * scale), 8, 40))
+    ny = int(np.clip(np.ceil(8 * scale), 8, 40))
+    if mindlin:
+        nu, kappa, h = slab.poisson_ratio, slab.shear_factor, slab.thickness
+        nx = min(nx, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.length, h, nu, kappa), limit=40))
+        ny = min(ny, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.width, h, nu, kappa), limit=40))
+    return nx, ny
+
+
+ENRICHMENT_DEGREES = (2, 3, 4, 5)
+
+
+def plate_basis(
+    slab: Slab,
+    theory: Theory,
+    terms: tuple[int, int] | None = None,
+    enrichment: Sequence[int] = ENRICHMENT_DEGREES,
+) -> PlateBasis:
+    """Trial functions of paper Eq. 22 (Mindlin) or Appendix B (Kirchhoff), optionally enriched.
+
+    Mindlin: ``w = Σ A X_m Y_n``, ``ψx = Σ B Ψx_m Y_n``, ``ψy = Σ C X_m Ψy_n`` with Timoshenko beam
+    functions of the slab's section along each direction.  Kirchhoff: ``w = Σ A X_m Y_n`` with
+    Euler-Bernoulli beam functions.
+
+    Why the enrichment: every free-free beam function has zero second and third derivatives (Euler)
+    or a zero rotation gradient (Timoshenko) at its ends, whereas a free plate edge has
+    ``w,xx = −ν w,yy`` and ``ψx,x = −ν ψy,y``.  Products of beam functions therefore impose a wrong edge
+    condition that the Ritz method only relaxes slowly (errors ~1/N: 0.2 % at 24 × 24 terms for the
+    square thin plate).  Adding the polynomials ``P_k(2ξ − 1)``, k = 2..5, to every 1-D set restores
+    the edge freedom; the thin square plate then converges to 1e-5 with 6 × 6 beam functions.
+    """
+    nx, ny = terms or default_terms(slab)
+
+    def sets(beam: BeamFunctions) -> tuple[FunctionSet, FunctionSet]:
+        X, Psi = _deflection_set(beam), _rotation_set(beam)
+        if not len(enrichment):
+            return X, Psi
+        extra = _legendre_set(enrichment, beam.length)
+        return _join(X, extra), _join(Psi, extra)
+
+    if theory == "kirchhoff":
+        X, _ = sets(free_free_beam_functions(nx, slab.length))
+        Y, _ = sets(free_free_beam_functions(ny, slab.width))
+        return PlateBasis({"w": (X, Y)})
+    if theory != "mindlin":
+        raise ValueError(f"theory must be 'mindlin' or 'kirchhoff', got {theory!r}")
+    nu, kappa = slab.poisson_ratio, slab.shear_factor
+    X, Psix = sets(
+        free_free_beam_functions(nx, slab.length, *timoshenko_parameters(slab.length, slab.thickness, nu, kappa))
+    )
+    Y, Psiy = sets(
+        free_free_beam_functions(ny, slab.width, *timoshenko_parameters(slab.width, slab.thickness, nu, kappa))
+    )
+    return PlateBasis({"w": (X, Y), "psix": (Psix, Y), "psiy": (X, Psiy)})
+
+
+# --------------------------------------------------------------------------------------------------
+# Energies as bilinear forms
+
+
+Form = list[tuple[float, Term, Term]]
+
+
+def mindlin_forms(slab: Slab) -> tuple[Form, Form]:
+    """Stiffness and mass forms of the Mindlin plate: ``U = ½ Σ c ∬ t1 t2 dA`` (SPEC §1.2)."""
+    D, nu = slab.flexural_rigidity, slab.poisson_ratio
+    kGh = slab.shear_factor * slab.shear_modulus * slab.thickness
+    rho_h, rho_J = slab.density * slab.thickness, slab.density * slab.thickness**3 / 12.0
+    stiffness = [
+        (D, ("psix", 1, 0), ("psix", 1, 0)),
+        (D, ("psiy", 0, 1), ("psiy", 0, 1)),
+        (2 * nu * D, ("psix", 1, 0), ("psiy", 0, 1)),
+        # (1−ν)/2 · D (ψx,y + ψy,x)²
+        ((1 - nu) / 2 * D, ("psix", 0, 1), ("psix", 0, 1)),
+        ((1 - nu) / 2 * D, ("psiy", 1, 0), ("psiy", 1, 0)),
+        ((1 - nu) * D, ("psix", 0, 1), ("psiy", 1, 0)),
+        # κGh (w,x + ψx)² + κGh (w,y + ψy)²
+        (kGh, ("w", 1, 0), ("w", 1, 0)),
+        (kGh, ("psix", 0, 0), ("psix", 0, 0)),
+        (2 * kGh, ("w", 1, 0), ("psix", 0, 0)),
+        (kGh, ("w", 0, 1), ("w", 0, 1)),
+        (kGh, ("psiy", 0, 0), ("psiy", 0, 0)),
+        (2 * kGh, ("w", 0, 1), ("psiy", 0, 0)),
+    ]
+    mass = [
+        (rho_h, ("w", 0, 0), ("w", 0, 0)),
+        (rho_J, ("psix", 0, 0), ("psix", 0, 0)),
+        (rho_J, ("psiy", 0, 0), ("psiy", 0, 0)),
+    ]
+    return stiffness, mass
+
+
+def kirchhoff_forms(slab: Slab) -> tuple[Form, Form]:
+    """Stiffness and mass forms of the thin plate (SPEC §1.3).
+
+    ``(w,xx + w,yy)² − 2(1−ν)(w,xx w,yy − w,xy²) = w,xx² + w,yy² + 2ν w,xx w,yy + 2(1−ν) w,xy²``.
+    """
+    D, nu = slab.flexural_rigidity, slab.poisson_ratio
+    stiffness = [
+        (D, ("w", 2, 0), ("w", 2, 0)),
+        (D, ("w", 0, 2), ("w", 0, 2)),
+        (2 * nu * D, ("w", 2, 0), ("w", 0, 2)),
+        (2 * (1 - nu) * D, ("w", 1, 1), ("w", 1, 1)),
+    ]
+    mass = [(slab.density * slab.thickness, ("w", 0, 0), ("w", 0, 0))]
+    return stiffness, mass
+
+
+def _gauss(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * length * (x + 1.0), 0.5 * length * w
+
+
+def assemble(basis: PlateBasis, form: Form) -> np.ndarray:
+    """Ritz matrix of a bilinear form: ``Σ c · ½(B1ᵀB2 + B2ᵀB1)`` with Kronecker-product blocks."""
+    n_max = max(max(len(fx), len(fy)) for fx, fy in basis.fields.values())
+    any_set = next(iter(basis.fields.values()))
+    nodes = {axis: _gauss(4 * n_max + 60, s.length) for axis, s in zip("xy", any_set, strict=True)}
+    cache: dict[tuple[str, str, int], np.ndarray] = {}
+
+    def values(name: str, axis: int, d: int) -> np.ndarray:
+        key = (name, "xy"[axis], d)
+        if key not in cache:
+            x, w = nodes["xy"[axis]]
+            cache[key] = basis.fields[name][axis].at(x, d) * np.sqrt(w)
+        return cache[key]
+
+    K = np.zeros((basis.size, basis.size))
+    for c, (f1, dx1, dy1), (f2, dx2, dy2) in form:
+        gx = values(f1, 0, dx1) @ values(f2, 0, dx2).T
+        gy = values(f1, 1, dy1) @ values(f2, 1, dy2).T
+        block = 0.5 * c * np.kron(gx, gy)
+        s1, s2 = basis.offsets[f1], basis.offsets[f2]
+        K[s1, s2] += block
+        K[s2, s1] += block.T
+    return K
+
+
+# --------------------------------------------------------------------------------------------------
+# Eigen-solution
+
+
+def _generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``K v = λ M v`` with M-orthonormal ``v``, robust to a nearly singular M (redundant trial functions)."""
+    lam, V = np.linalg.eigh(M)
+    keep = lam > 1e-13 * lam.max()
+    T = V[:, keep] / np.sqrt(lam[keep])
+    w2, Z = np.linalg.eigh(T.T @ K @ T)
+    return w2, T @ Z
+
+
+def _blocks(K: np.ndarray, M: np.ndarray, classes: np.ndarray) -> list[np.ndarray]:
+    """Index groups that K and M leave uncoupled (symmetry classes), or one group if they couple."""
+    groups = [np.nonzero(classes == c)[0] for c in np.unique(classes)]
+    scale_k, scale_m = np.abs(np.diag(K)).max(), np.abs(np.diag(M)).max()
+    for i, gi in enumerate(groups):
+        for gj in groups[i + 1:]:
+            if (np.abs(K[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_k
+                    or np.abs(M[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_m):
+                return [np.arange(len(classes))]
+    return groups
+
+
+def _solve(K: np.ndarray, M: np.ndarray, groups: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    n = K.shape[0]
+    values, vectors = [], []
+    for g in groups:
+        w2, v = _generalized_eigh(K[np.ix_(g, g)], M[np.ix_(g, g)])
+        full = np.zeros((n, v.shape[1]))
+        full[g] = v
+        values.append(w2)
+        vectors.append(full)
+    w2, vec = np.concatenate(values), np.hstack(vectors)
+    order = np.argsort(w2)
+    return w2[order], vec[:, order]
+
+
+# --------------------------------------------------------------------------------------------------
+# Result
+
+
+@dataclass
+class PlateModes:
+    """Natural frequencies and mass-normalised mode shapes of a slab (``Φᵀ M Φ = I``).
+
+    Attributes
+    ----------
+    slab, theory, method, terms, springs : the inputs
+    omega : ndarray (n_modes,) circular frequencies in rad/s, ascending
+    vectors : ndarray (n_dof, n_modes) Ritz coefficients of each mode
+    kind : ndarray of str: ``"rigid"`` (heave, pitch, roll; on springs the spring-supported rigid-body
+        modes), ``"flexural"`` or ``"thickness_shear"`` (Mindlin second-spectrum modes, whose kinetic
+        energy is mostly rotary inertia)
+    dominant_terms : ndarray (n_modes, 2) the (m, n) of the largest deflection coefficient (1-based:
+        m = 1 translation, m = 2 rotation, m ≥ 3 elastic beam functions)
+    """
+
+    slab: Slab
+    theory: Theory
+    method: Method
+    terms: tuple[int, int]
+    springs: SpringSupport | None
+    basis: PlateBasis
+    omega: np.ndarray
+    vectors: np.ndarray
+    kind: np.ndarray
+    dominant_terms: np.ndarray
+    rigid_fraction: np.ndarray = field(repr=False)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return self.omega / (2 * np.pi)
+
+    @property
+    def rigid(self) -> np.ndarray:
+        return np.nonzero(self.kind == "rigid")[0]
+
+    @property
+    def elastic(self) -> np.ndarray:
+        """Indices of the flexural (elastic, non-rigid, not thickness-shear) modes, ascending."""
+        return np.nonzero(self.kind == "flexural")[0]
+
+    @property
+    def rigid_frequencies_hz(self) -> np.ndarray:
+        return self.frequencies_hz[self.rigid]
+
+    @property
+    def elastic_frequencies_hz(self) -> np.ndarray:
+        return self.frequencies_hz[self.elastic]
+
+    @property
+    def omega_parameter(self) -> np.ndarray:
+        """Ω = ω W²/π² sqrt(ρh/D) of every mode (paper Eq. 38)."""
+        return self.slab.omega_parameter(self.omega)
+
+    @property
+    def modal_damping_ratio(self) -> float:
+        return self.slab.damping_ratio
+
+    def shapes_at(self, points: np.ndarray, modes: np.ndarray | None = None, field: str = "w",
+                  dx: int = 0, dy: int = 0) -> np.ndarray:
+        """Mass-normalised mode shapes at slab points ``(x, y)`` (m); shape (n_points, n_modes).
+
+        ``field`` is ``"w"`` (deflection, m per unit modal coordinate) or, for Mindlin, ``"psix"`` /
+        ``"psiy"`` (rotations).  ``modes`` selects columns (default: all).
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        phi = self.basis.field_values(field, pts[:, 0], pts[:, 1], dx, dy)
+        vec = self.vectors[self.basis.offsets[field]]
+        return phi @ (vec if modes is None else vec[:, modes])
+
+    def shapes_on_grid(self, nx: int = 41, ny: int = 15, modes: np.ndarray | None = None,
+                       field: str = "w") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mode shapes on a regular ``nx × ny`` grid: ``(x, y, values)`` with values (n_modes, ny, nx)."""
+        x = np.linspace(0.0, self.slab.length, nx)
+        y = np.linspace(0.0, self.slab.width, ny)
+        gx, gy = np.meshgrid(x, y)
+        vals = self.shapes_at(np.column_stack([gx.ravel(), gy.ravel()]), modes, field)
+        return x, y, vals.T.reshape(-1, ny, nx)
+
+
+def modal_analysis(
+    slab: Slab,
+    theory: Theory = "mindlin",
+    method: Method = "coupled",
+    terms: tuple[int, int] | None = None,
+    springs: SpringSupport | None = None,
+    enrichment: Sequence[int] = ENRICHMENT_DEGREES,
+) -> PlateModes:
+    """Natural frequencies and mode shapes of a free slab, or of the slab on its springs.
+
+    Parameters
+    ----------
+    slab : Slab
+    theory : "mindlin" (thick plate, default) or "kirchhoff" (thin plate)
+    method : "coupled" (full Rayleigh-Ritz, default) or "decoupled" (the paper's per-(m, n) problems)
+    terms : (Nx, Ny) beam functions along x and y including the two rigid ones; default
+        :func:`default_terms`
+    springs : optional SpringSupport; adds ``k_ss Σ φ(x_b, y_b) φ(x_b, y_b)ᵀ`` to the stiffness
+    """
+    if method not in ("coupled", "decoupled"):
+        raise ValueError(f"method must be 'coupled' or 'decoupled', got {method!r}")
+    terms = tuple(terms or default_terms(slab, mindlin=theory == "mindlin"))
+    # The decoupled method is the paper's: plain beam functions, one (m, n) at a time.
+    basis = plate_basis(slab, theory, terms, enrichment if method == "coupled" else ())
+    stiffness_form, mass_form = (mindlin_forms if theory == "mindlin" else kirchhoff_forms)(slab)
+    K, M = assemble(basis, stiffness_form), assemble(basis, mass_form)
+    if method == "decoupled":
+        pairs = basis.index_pairs
+        same = (pairs[:, None, 0] == pairs[None, :, 0]) & (pairs[:, None, 1] == pairs[None, :, 1])
+        K, M = np.where(same, K, 0.0), np.where(same, M, 0.0)
+        groups = [np.nonzero((pairs == p).all(axis=1))[0] for p in np.unique(pairs, axis=0)]
+    else:
+        groups = _blocks(K, M, basis.symmetry_class)
+    w2, vectors = _solve(K, M, groups)
+    # The free plate's null space (heave, pitch, roll) defines the rigid-body content of every mode.
+    rigid_subspace = vectors[:, :3]
+    if springs is not None and len(springs.positions):
+        springs.check_inside(slab)
+        phi = basis.field_values("w", springs.positions[:, 0], springs.positions[:, 1])
+        s = basis.offsets["w"]
+        K_springs = np.zeros_like(K)
+        K_springs[s, s] = springs.stiffness * phi.T @ phi
+        if method == "decoupled":
+            K_springs = np.where(same, K_springs, 0.0)
+        K = K + K_springs
+        w2, vectors = _solve(K, M, groups if method == "decoupled" else _blocks(K, M, basis.symmetry_class))
+    # Rigid-body eigenvalues of a free plate are zero up to round-off; report them as exactly zero.
+    w2 = np.where(np.abs(w2) < 1e-12 * np.abs(w2).max(), 0.0, w2)
+    omega = np.sqrt(np.clip(w2, 0.0, None))
+    rigid_fraction = np.sum((rigid_subspace.T @ M @ vectors) ** 2, axis=0)
+    kind = np.full(len(omega), "flexural", dtype=object)
+    if theory == "mindlin":
+        rotary = sum(np.sum(vectors[basis.offsets[f]] * (M[basis.offsets[f], basis.offsets[f]]
+                                                          @ vectors[basis.offsets[f]]), axis=0)
+                     for f in ("psix", "psiy"))
+        kind[rotary > 0.5] = "thickness_shear"
+    # The three rigid-body modes: the modes with the largest rigid-body content.
+    kind[np.argsort(-rigid_fraction)[:3]] = "rigid"
+    # Dominant (m, n) among the beam-function products (enrichment members carry index 0).
+    w_pairs = basis.index_pairs[basis.offsets["w"]]
+    beam_rows = np.nonzero((w_pairs > 0).all(axis=1))[0]
+    w_coeff = vectors[basis.offsets["w"]][beam_rows]
+    dominant = w_pairs[beam_rows][np.argmax(np.abs(w_coeff), axis=0)]
+    return PlateModes(slab, theory, method, terms, springs, basis, omega, vectors,
+                      kind.astype(str), dominant, rigid_fraction)

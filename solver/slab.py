@@ -1,0 +1,115 @@
+"""Typed inputs of the slab models: the slab itself and its discrete steel springs (SPEC §1, §1.5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Slab", "SpringSupport"]
+
+
+@dataclass(frozen=True)
+class Slab:
+    """A rectangular floating slab ``0 ≤ x ≤ length``, ``0 ≤ y ≤ width`` with free edges.
+
+    Attributes (SI units)
+    ---------------------
+    length, width, thickness : m
+    youngs_modulus : Pa
+    poisson_ratio : dimensionless, in (−1, 0.5)
+    density : kg/m³
+    shear_factor : Mindlin's shear correction κ, dimensionless (default 5/6)
+    damping_ratio : modal damping ratio ζ of every slab mode, dimensionless
+    """
+
+    length: float = 9.06
+    width: float = 3.15
+    thickness: float = 0.5
+    youngs_modulus: float = 3.6e10
+    poisson_ratio: float = 0.2
+    density: float = 2500.0
+    shear_factor: float = 5.0 / 6.0
+    damping_ratio: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("length", "width", "thickness", "youngs_modulus", "density"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"slab.{name} must be a positive finite number, got {value!r}")
+        if not -1.0 < self.poisson_ratio < 0.5:
+            raise ValueError(f"slab.poisson_ratio must lie in (-1, 0.5), got {self.poisson_ratio!r}")
+        if not 0.0 < self.shear_factor <= 1.0:
+            raise ValueError(f"slab.shear_factor must lie in (0, 1], got {self.shear_factor!r}")
+        if not 0.0 <= self.damping_ratio < 1.0:
+            raise ValueError(f"slab.damping_ratio must lie in [0, 1), got {self.damping_ratio!r}")
+
+    @property
+    def flexural_rigidity(self) -> float:
+        """``D = E h³ / (12 (1 − ν²))`` in N·m."""
+        return self.youngs_modulus * self.thickness**3 / (12.0 * (1.0 - self.poisson_ratio**2))
+
+    @property
+    def shear_modulus(self) -> float:
+        """``G = E / (2 (1 + ν))`` in Pa."""
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    @property
+    def mass(self) -> float:
+        """Slab mass ``ρ L W h`` in kg."""
+        return self.density * self.length * self.width * self.thickness
+
+    @property
+    def thickness_ratio(self) -> float:
+        """η1 = h / W."""
+        return self.thickness / self.width
+
+    @property
+    def aspect_ratio(self) -> float:
+        """η2 = L / W."""
+        return self.length / self.width
+
+    def omega_parameter(self, omega: np.ndarray) -> np.ndarray:
+        """Non-dimensional frequency ``Ω = ω W² / π² · sqrt(ρ h / D)`` (paper Eq. 38)."""
+        scale = self.width**2 / np.pi**2 * np.sqrt(self.density * self.thickness / self.flexural_rigidity)
+        return np.asarray(omega) * scale
+
+
+@dataclass(frozen=True)
+class SpringSupport:
+    """Discrete vertical steel springs (spring-dampers to a rigid base) under a slab.
+
+    Attributes
+    ----------
+    stiffness : N/m per spring (k_ss)
+    damping : N·s/m per spring (c_ss)
+    positions : ndarray, shape (n_springs, 2), slab coordinates (x, y) in m
+    """
+
+    stiffness: float
+    damping: float = 0.0
+    positions: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+
+    def __post_init__(self) -> None:
+        positions = np.asarray(self.positions, dtype=float).reshape(-1, 2)
+        object.__setattr__(self, "positions", positions)
+        if not (np.isfinite(self.stiffness) and self.stiffness > 0):
+            raise ValueError(f"springs.stiffness must be positive, got {self.stiffness!r}")
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"springs.damping must be >= 0, got {self.damping!r}")
+
+    @property
+    def total_stiffness(self) -> float:
+        """Σ k_ss in N/m."""
+        return self.stiffness * len(self.positions)
+
+    def check_inside(self, slab: Slab) -> None:
+        """Raise ValueError naming the first spring that lies outside the slab."""
+        x, y = self.positions.T
+        outside = (x < 0) | (x > slab.length) | (y < 0) | (y > slab.width)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise ValueError(
+                f"springs.positions[{i}] = ({x[i]:g}, {y[i]:g}) m lies outside the slab "
+                f"0 ≤ x ≤ {slab.length:g}, 0 ≤ y ≤ {slab.width:g}"
+            )
