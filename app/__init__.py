@@ -1,0 +1,1 @@
+"""CVFST web service: FastAPI application, job storage and the service layer around ``solver``."""

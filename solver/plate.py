@@ -209,8 +209,11 @@ def plate_basis(
         X, Psi = _deflection_set(beam), _rotation_set(beam)
         if not len(enrichment):
             return X, Psi
-        extra = _legendre_set(enrichment, beam.length)
-        return _join(X, extra), _join(Psi, extra)
+        # The rotation set also gets the derivatives of the deflection polynomials (degree k − 1), so
+        # that ψ = −∇w is representable and thin slabs do not lock in shear.
+        rotation_degrees = sorted(set(enrichment) | {k - 1 for k in enrichment if k > 1} - {0})
+        return (_join(X, _legendre_set(enrichment, beam.length)),
+                _join(Psi, _legendre_set(rotation_degrees, beam.length)))
 
     if theory == "kirchhoff":
         X, _ = sets(free_free_beam_functions(nx, slab.length))
@@ -380,6 +383,17 @@ class PlateModes:
     kind: np.ndarray
     dominant_terms: np.ndarray
     rigid_fraction: np.ndarray = field(repr=False)
+    vertical_mass_fraction: np.ndarray = field(repr=False)
+
+    @property
+    def heave(self) -> int:
+        """Index of the heave mode: the rigid mode with the largest vertical effective mass."""
+        return int(self.rigid[np.argmax(self.vertical_mass_fraction[self.rigid])])
+
+    @property
+    def floating_slab_frequency_hz(self) -> float:
+        """Frequency of the heave mode (the "floating slab frequency"; zero for a free slab), Hz."""
+        return float(self.frequencies_hz[self.heave])
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -433,6 +447,28 @@ class PlateModes:
         return x, y, vals.T.reshape(-1, ny, nx)
 
 
+def _deflection_content(basis: PlateBasis, w_coeff: np.ndarray, slab: Slab) -> tuple[np.ndarray, np.ndarray]:
+    """Dominant (m, n) and vertical effective mass (kg) of each mode from its deflection coefficients.
+
+    The dominant pair is the beam-function product with the largest L2 projection of w (not the
+    largest raw coefficient: the enriched basis is not orthogonal).  The vertical effective mass is
+    ``(∬ ρh w dA)²`` for a mass-normalised mode; the modal values sum to the slab mass.
+    """
+    fx, fy = basis.fields["w"]
+    x, wx = _gauss(3 * len(fx) + 40, slab.length)
+    y, wy = _gauss(3 * len(fy) + 40, slab.width)
+    Fx, Fy = fx.at(x) * wx, fy.at(y) * wy
+    gx = fx.at(x)[fx.index > 0] @ Fx.T  # ∫ X_m F_i dx, (beam members, all members)
+    gy = fy.at(y)[fy.index > 0] @ Fy.T
+    A = w_coeff.reshape(len(fx), len(fy), -1)
+    proj = np.einsum("mi,nj,ijk->mnk", gx, gy, A)
+    flat = np.abs(proj).reshape(-1, A.shape[2]).argmax(axis=0)
+    m, n = np.unravel_index(flat, proj.shape[:2])
+    dominant = np.column_stack([fx.index[fx.index > 0][m], fy.index[fy.index > 0][n]])
+    vertical = (slab.density * slab.thickness * np.einsum("i,j,ijk->k", Fx.sum(axis=1), Fy.sum(axis=1), A)) ** 2
+    return dominant, vertical
+
+
 def modal_analysis(
     slab: Slab,
     theory: Theory = "mindlin",
@@ -479,8 +515,6 @@ def modal_analysis(
             K_springs = np.where(same, K_springs, 0.0)
         K = K + K_springs
         w2, vectors = _solve(K, M, groups if method == "decoupled" else _blocks(K, M, basis.symmetry_class))
-    # Rigid-body eigenvalues of a free plate are zero up to round-off; report them as exactly zero.
-    w2 = np.where(np.abs(w2) < 1e-12 * np.abs(w2).max(), 0.0, w2)
     omega = np.sqrt(np.clip(w2, 0.0, None))
     rigid_fraction = np.sum((rigid_subspace.T @ M @ vectors) ** 2, axis=0)
     kind = np.full(len(omega), "flexural", dtype=object)
@@ -491,10 +525,9 @@ def modal_analysis(
         kind[rotary > 0.5] = "thickness_shear"
     # The three rigid-body modes: the modes with the largest rigid-body content.
     kind[np.argsort(-rigid_fraction)[:3]] = "rigid"
-    # Dominant (m, n) among the beam-function products (enrichment members carry index 0).
-    w_pairs = basis.index_pairs[basis.offsets["w"]]
-    beam_rows = np.nonzero((w_pairs > 0).all(axis=1))[0]
-    w_coeff = vectors[basis.offsets["w"]][beam_rows]
-    dominant = w_pairs[beam_rows][np.argmax(np.abs(w_coeff), axis=0)]
+    if springs is None:
+        # A free plate's rigid-body eigenvalues are zero up to round-off: report them as exactly zero.
+        omega[kind == "rigid"] = 0.0
+    dominant, vertical_mass = _deflection_content(basis, vectors[basis.offsets["w"]], slab)
     return PlateModes(slab, theory, method, terms, springs, basis, omega, vectors,
-                      kind.astype(str), dominant, rigid_fraction)
+                      kind.astype(str), dominant, rigid_fraction, vertical_mass / slab.mass)

@@ -1,0 +1,1 @@
+"""Service layer: what the routes call.  No HTTP here and no physics."""

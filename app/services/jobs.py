@@ -1,0 +1,224 @@
+"""Jobs: submit (validate, canonicalise, deduplicate, cost-check, store, enqueue), read, list, cancel."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import ValidationError
+from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from ..kinds import public_scenarios
+from ..models import TERMINAL, Job, Result, utcnow
+from ..settings import Settings
+
+log = logging.getLogger("cvfst.jobs")
+
+
+class InvalidRequest(Exception):
+    """The body does not validate; ``errors`` are pydantic-style dicts with ``loc`` and ``msg``."""
+
+    def __init__(self, errors: list[dict[str, Any]]):
+        super().__init__("invalid request")
+        self.errors = errors
+
+
+class TooCostly(Exception):
+    pass
+
+
+class Conflict(Exception):
+    pass
+
+
+@dataclass
+class Submitted:
+    job: Job
+    created: bool
+
+
+def _clean_errors(exc: ValidationError) -> list[dict[str, Any]]:
+    # Drop "input" and "ctx": they may hold NaN or huge arrays that cannot or should not be echoed.
+    return [
+        {"loc": ["body", *err.get("loc", ())], "msg": err.get("msg", ""), "type": err.get("type", "")}
+        for err in exc.errors(include_url=False)
+    ]
+
+
+def validate(kind: str, payload: Any) -> Any:
+    model = public_scenarios()[kind].request_model
+    try:
+        return model.model_validate(payload)
+    except ValidationError as exc:
+        raise InvalidRequest(_clean_errors(exc)) from None
+    except Exception as exc:  # a validator that crashed on odd input is still the input's fault
+        log.warning("validator of %s raised %r", kind, exc)
+        raise InvalidRequest(
+            [{"loc": ["body"], "msg": f"request could not be validated: {exc}", "type": "value_error"}]
+        ) from None
+
+
+def canonical_input(request: Any) -> dict[str, Any]:
+    """The request with every default filled in: equal requests have equal canonical inputs."""
+    return request.model_dump(mode="json")
+
+
+def input_hash(kind: str, canonical: dict[str, Any]) -> str:
+    text = json.dumps({"kind": kind, "input": canonical}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _dedup_key(owner: str | None, kind: str, digest: str) -> str:
+    return f"{owner or '-'}:{kind}:{digest}"
+
+
+def _idem_key(owner: str | None, key: str) -> str:
+    return f"{owner or '-'}:{key}"
+
+
+def _find(session: Session, **where: Any) -> Job | None:
+    return session.scalars(select(Job).filter_by(**where)).first()
+
+
+def _existing(session: Session, kind: str, digest: str, idem: str | None, dedup: str | None) -> Job | None:
+    if idem is not None:
+        job = _find(session, idempotency_key=idem)
+        if job is not None:
+            if job.kind != kind or job.input_hash != digest:
+                raise Conflict("Idempotency-Key was already used with a different request")
+            return job
+    if dedup is not None:
+        return _find(session, dedup_key=dedup)
+    return None
+
+
+def submit(
+    session: Session,
+    settings: Settings,
+    kind: str,
+    payload: Any,
+    owner: str | None,
+    force: bool = False,
+    idempotency_key: str | None = None,
+) -> Submitted:
+    request = validate(kind, payload)
+    canonical = canonical_input(request)
+    digest = input_hash(kind, canonical)
+    idem = _idem_key(owner, idempotency_key) if idempotency_key else None
+    dedup = None if force else _dedup_key(owner, kind, digest)
+
+    job = _existing(session, kind, digest, idem, dedup)
+    if job is not None:
+        return Submitted(job, created=False)
+
+    try:
+        estimate = public_scenarios()[kind].estimate(request)
+        seconds = float(estimate["seconds"])
+    except Exception as exc:
+        raise InvalidRequest([{"loc": ["body"], "msg": f"cannot estimate cost: {exc}", "type": "value_error"}])
+    if seconds > settings.max_job_seconds:
+        raise TooCostly(
+            f"estimated run time {seconds:.3g} s exceeds the limit of {settings.max_job_seconds:g} s "
+            f"(estimate: {json.dumps(estimate)}); reduce the problem size"
+        )
+
+    job = Job(
+        kind=kind,
+        owner=owner,
+        input=canonical,
+        input_hash=digest,
+        dedup_key=dedup,
+        idempotency_key=idem,
+        estimate_seconds=seconds,
+        max_attempts=settings.max_attempts,
+        progress_message="queued",
+    )
+    session.add(job)
+    try:
+        session.commit()
+    except IntegrityError:
+        # A concurrent POST of the same request (or key) won the race: answer with its job.
+        session.rollback()
+        job = _existing(session, kind, digest, idem, dedup)
+        if job is None:
+            raise
+        return Submitted(job, created=False)
+    enqueue(session, job)
+    return Submitted(job, created=True)
+
+
+def enqueue(session: Session, job: Job) -> None:
+    """Send the job id to the broker.  A broker outage leaves the job queued for the reaper to send."""
+    from worker.celery_app import TASK_NAME
+    from worker.celery_app import app as celery
+
+    try:
+        celery.send_task(
+            TASK_NAME,
+            args=[job.id],
+            queue=celery.conf.task_default_queue,
+            retry=True,
+            retry_policy={"max_retries": 2, "interval_start": 0.1, "interval_step": 0.2, "interval_max": 0.5},
+        )
+    except Exception as exc:
+        log.warning("could not enqueue job %s (the reaper will retry): %r", job.id, exc)
+        return
+    session.execute(update(Job).where(Job.id == job.id).values(enqueued_at=utcnow()))
+    session.commit()
+
+
+def get(session: Session, job_id: str, owner: str | None, auth: bool) -> Job | None:
+    """The job if it exists and this caller may see it (with auth on, only the owner may)."""
+    job = session.get(Job, job_id)
+    if job is None or (auth and job.owner != owner):
+        return None
+    return job
+
+
+def result_of(session: Session, job: Job) -> dict[str, Any] | None:
+    if job.status != "succeeded":
+        return None
+    row = session.get(Result, job.id)
+    return None if row is None else row.data
+
+
+def list_jobs(
+    session: Session,
+    owner: str | None,
+    auth: bool,
+    status: str | None,
+    kind: str | None,
+    limit: int,
+    offset: int,
+) -> tuple[list[Job], int]:
+    q = select(Job)
+    if auth:
+        q = q.where(Job.owner == owner)
+    if status:
+        q = q.where(Job.status == status)
+    if kind:
+        q = q.where(Job.kind == kind)
+    total = session.scalar(select(func.count()).select_from(q.subquery())) or 0
+    items = session.scalars(q.order_by(Job.created_at.desc(), Job.id.desc()).limit(limit).offset(offset)).all()
+    return list(items), total
+
+
+def cancel(session: Session, job: Job) -> Job:
+    """Queued → cancelled (it never runs); running → cancelled (the worker stops at its next check)."""
+    now = utcnow()
+    res = session.execute(
+        update(Job)
+        .where(Job.id == job.id, Job.status.in_(("queued", "running")))
+        .values(status="cancelled", dedup_key=None, finished_at=now, progress_message="cancelled by client")
+    )
+    session.commit()
+    session.refresh(job)
+    if res.rowcount == 0 and job.status in TERMINAL:
+        if job.status != "cancelled":
+            raise Conflict(f"job {job.id} has already {job.status}; it can no longer be cancelled")
+    return job

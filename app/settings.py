@@ -1,0 +1,81 @@
+"""One settings object for the API, the worker and the CLI (environment variables ``CVFST_*``).
+
+The defaults give the embedded single-machine setup: SQLite database and a filesystem broker under
+``var/``; docker-compose sets PostgreSQL and Redis instead.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_VAR = Path("var")
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="CVFST_", extra="ignore")
+
+    var_dir: Path = Field(DEFAULT_VAR, description="Directory for the embedded database and broker")
+    database_url: str = Field("", description="SQLAlchemy URL; empty = sqlite:///<var_dir>/cvfst.db")
+    broker_url: str = Field("", description="Celery broker URL; empty = filesystem broker under var_dir")
+    queue: str = Field("cvfst", description="Broker queue name")
+
+    api_keys: str = Field("", description="Comma-separated API keys; empty disables authentication")
+    max_body_bytes: int = Field(1_000_000, description="Largest accepted request body, bytes")
+    max_job_seconds: float = Field(600.0, description="Refuse requests whose cost estimate exceeds this, s")
+    max_wait_seconds: float = Field(60.0, description="Upper bound of Prefer: wait=N, s")
+
+    max_attempts: int = Field(3, ge=1, description="Runs of one job before it fails (worker lost)")
+    soft_time_limit: float = Field(1800.0, description="Celery soft time limit per job, s")
+    time_limit: float = Field(1900.0, description="Celery hard time limit per job, s")
+    heartbeat_seconds: float = Field(2.0, description="Heartbeat period of a running job, s")
+    stale_seconds: float = Field(30.0, description="A running job with an older heartbeat is lost, s")
+    requeue_seconds: float = Field(120.0, description="Re-send a queued job not claimed after this, s")
+    reaper_seconds: float = Field(5.0, description="Period of the reaper loop in each worker, s")
+    progress_seconds: float = Field(0.5, description="Minimum interval between progress writes, s")
+    worker_seen_seconds: float = Field(60.0, description="/health wants a worker heartbeat this recent, s")
+
+    test_scenarios: bool = Field(False, description="Register test-only scenario kinds (tests only)")
+
+    @field_validator("var_dir")
+    @classmethod
+    def _absolute(cls, v: Path) -> Path:
+        return v.resolve()
+
+    @property
+    def resolved_database_url(self) -> str:
+        return self.database_url or f"sqlite:///{self.var_dir / 'cvfst.db'}"
+
+    @property
+    def resolved_broker_url(self) -> str:
+        return self.broker_url or "filesystem://"
+
+    @property
+    def broker_transport_options(self) -> dict:
+        if self.resolved_broker_url.startswith("filesystem"):
+            folder = str(self.var_dir / "broker")
+            return {
+                "data_folder_in": folder,
+                "data_folder_out": folder,
+                "control_folder": str(self.var_dir / "broker-control"),
+                "polling_interval": 0.2,
+            }
+        # Redis: a message unacked for longer than this is redelivered; keep it above the hard limit.
+        return {"visibility_timeout": int(self.time_limit + 300)}
+
+    @property
+    def api_key_list(self) -> list[str]:
+        return [k.strip() for k in self.api_keys.split(",") if k.strip()]
+
+    def ensure_dirs(self) -> None:
+        if not self.database_url or not self.broker_url:
+            for sub in ("", "broker", "broker-control"):
+                (self.var_dir / sub).mkdir(parents=True, exist_ok=True)
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

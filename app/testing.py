@@ -1,0 +1,41 @@
+"""Test-only scenario ``_sleep``: a job that takes as long as asked, reports progress and can fail.
+
+Registered only when ``CVFST_TEST_SCENARIOS=1`` (see :mod:`app.kinds`), so that fault tests can kill
+a worker mid-job; it is never part of the public API otherwise.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from solver.scenarios import SCENARIOS, Progress, Scenario
+
+
+class SleepRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    seconds: float = Field(1.0, ge=0, le=600, description="Total run time, s")
+    steps: int = Field(10, ge=1, le=10000, description="Progress calls during the run")
+    fail: bool = Field(False, description="Raise at the end instead of returning")
+    tag: str = Field("", max_length=100, description="Free text, to make otherwise equal requests differ")
+
+
+def run_sleep(request: SleepRequest, progress: Progress) -> dict[str, Any]:
+    for k in range(request.steps):
+        progress(k / request.steps, f"step {k + 1} of {request.steps}")
+        time.sleep(request.seconds / request.steps)
+    if request.fail:
+        raise ValueError("asked to fail")
+    progress(1.0, "done")
+    return {"slept_seconds": request.seconds, "steps": request.steps, "tag": request.tag}
+
+
+def estimate_sleep(request: SleepRequest) -> dict[str, float]:
+    return {"seconds": request.seconds}
+
+
+def register() -> None:
+    SCENARIOS.setdefault("_sleep", Scenario("_sleep", SleepRequest, run_sleep, estimate_sleep))

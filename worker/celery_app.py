@@ -1,0 +1,40 @@
+"""The Celery application: broker from app.settings, no result backend (the database holds results)."""
+
+from __future__ import annotations
+
+from celery import Celery
+
+from app.settings import get_settings
+
+TASK_NAME = "cvfst.run_job"
+
+
+def make_celery() -> Celery:
+    s = get_settings()
+    s.ensure_dirs()
+    celery = Celery("cvfst", broker=s.resolved_broker_url, include=["worker.tasks"])
+    celery.conf.update(
+        broker_transport_options=s.broker_transport_options,
+        broker_connection_retry_on_startup=True,
+        broker_connection_timeout=5,
+        task_default_queue=s.queue,
+        task_ignore_result=True,
+        task_serializer="json",
+        accept_content=["json"],
+        # At-least-once delivery: ack after the run, requeue if the worker process dies; the Job row
+        # (atomic claim, attempts cap) makes redelivery harmless.
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        worker_concurrency=1,
+        task_soft_time_limit=s.soft_time_limit,
+        task_time_limit=s.time_limit,
+        worker_hijack_root_logger=False,
+        worker_enable_remote_control=False,
+        worker_send_task_events=False,
+        broker_heartbeat=0,
+    )
+    return celery
+
+
+app = make_celery()

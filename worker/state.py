@@ -1,0 +1,167 @@
+"""Job-row state transitions used by the worker and the reaper.
+
+Every transition is one guarded UPDATE (``WHERE status = ... AND attempts = ...``), so concurrent
+workers, redelivered messages and the reaper cannot both win: the row count says who did.
+"""
+
+from __future__ import annotations
+
+from datetime import timedelta
+from typing import Any
+
+from sqlalchemy import and_, or_, select, update
+from sqlalchemy.orm import Session
+
+from app.models import Job, Result, WorkerHeartbeat, as_utc, utcnow
+
+
+def claim(session: Session, job_id: str, worker: str) -> int | None:
+    """queued → running; returns the attempt number, or None if the job is not ours to run."""
+    now = utcnow()
+    res = session.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "queued", Job.attempts < Job.max_attempts)
+        .values(
+            status="running",
+            attempts=Job.attempts + 1,
+            started_at=now,
+            heartbeat_at=now,
+            worker=worker,
+            progress=0.0,
+            progress_message="started",
+        )
+    )
+    session.commit()
+    if res.rowcount != 1:
+        # A queued job that already used its attempts fails here rather than looping forever.
+        fail_exhausted(session, job_id)
+        return None
+    return session.scalar(select(Job.attempts).where(Job.id == job_id))
+
+
+def fail_exhausted(session: Session, job_id: str) -> None:
+    session.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "queued", Job.attempts >= Job.max_attempts)
+        .values(
+            status="failed",
+            dedup_key=None,
+            finished_at=utcnow(),
+            error="gave up: the worker was lost on every attempt",
+        )
+    )
+    session.commit()
+
+
+def _mine(job_id: str, attempt: int):  # noqa: ANN202 - SQL expression
+    return and_(Job.id == job_id, Job.status == "running", Job.attempts == attempt)
+
+
+def heartbeat(session: Session, job_id: str, attempt: int, progress: tuple[float, str] | None = None) -> bool:
+    """Refresh the heartbeat (and progress); False if the job is no longer ours (cancelled, re-queued)."""
+    values: dict[str, Any] = {"heartbeat_at": utcnow()}
+    if progress is not None:
+        values["progress"] = min(max(float(progress[0]), 0.0), 1.0)
+        values["progress_message"] = progress[1][:500]
+    res = session.execute(update(Job).where(_mine(job_id, attempt)).values(**values))
+    session.commit()
+    return res.rowcount == 1
+
+
+def succeed(session: Session, job_id: str, attempt: int, result: dict[str, Any]) -> bool:
+    """running → succeeded and the result row, in one transaction; False if the job was not ours."""
+    now = utcnow()
+    started = session.scalar(select(Job.started_at).where(Job.id == job_id))
+    duration = (now - as_utc(started)).total_seconds() if started else None
+    res = session.execute(
+        update(Job)
+        .where(_mine(job_id, attempt))
+        .values(
+            status="succeeded",
+            progress=1.0,
+            progress_message="done",
+            finished_at=now,
+            heartbeat_at=now,
+            duration_seconds=duration,
+        )
+    )
+    if res.rowcount != 1:
+        session.rollback()
+        return False
+    session.add(Result(job_id=job_id, data=result))
+    session.commit()
+    return True
+
+
+def fail(session: Session, job_id: str, attempt: int, error: str) -> bool:
+    res = session.execute(
+        update(Job)
+        .where(_mine(job_id, attempt))
+        .values(status="failed", dedup_key=None, finished_at=utcnow(), error=error[:4000])
+    )
+    session.commit()
+    return res.rowcount == 1
+
+
+def status_of(session: Session, job_id: str) -> str | None:
+    return session.scalar(select(Job.status).where(Job.id == job_id))
+
+
+def reap_stale(session: Session, stale_seconds: float) -> list[str]:
+    """Running jobs whose heartbeat is older than ``stale_seconds``: re-queue, or fail after the cap.
+
+    Returns the ids re-queued (the caller sends them to the broker)."""
+    cutoff = utcnow() - timedelta(seconds=stale_seconds)
+    rows = session.execute(
+        select(Job.id, Job.attempts, Job.max_attempts).where(Job.status == "running", Job.heartbeat_at < cutoff)
+    ).all()
+    requeued = []
+    for job_id, attempts, max_attempts in rows:
+        guard = and_(_mine(job_id, attempts), Job.heartbeat_at < cutoff)
+        if attempts >= max_attempts:
+            values: dict[str, Any] = {
+                "status": "failed",
+                "dedup_key": None,
+                "finished_at": utcnow(),
+                "error": f"worker lost {attempts} time(s) (no heartbeat for {stale_seconds:g} s); gave up",
+            }
+        else:
+            values = {
+                "status": "queued",
+                "worker": None,
+                "enqueued_at": utcnow(),
+                "progress_message": f"re-queued after attempt {attempts}: worker lost",
+            }
+        res = session.execute(update(Job).where(guard).values(**values))
+        session.commit()
+        if res.rowcount == 1 and values["status"] == "queued":
+            requeued.append(job_id)
+    return requeued
+
+
+def unsent_queued(session: Session, requeue_seconds: float, grace_seconds: float = 5.0) -> list[str]:
+    """Queued jobs never sent (broker down at submit) or sent long ago and still unclaimed (message
+    lost, e.g. a broker restart without persistence).  Marks them as sent now and returns their ids."""
+    now = utcnow()
+    never = and_(Job.enqueued_at.is_(None), Job.created_at < now - timedelta(seconds=grace_seconds))
+    old = Job.enqueued_at < now - timedelta(seconds=requeue_seconds)
+    ids = session.scalars(
+        select(Job.id).where(Job.status == "queued", or_(never, old)).order_by(Job.created_at).limit(500)
+    ).all()
+    sent = []
+    for job_id in ids:
+        res = session.execute(
+            update(Job).where(Job.id == job_id, Job.status == "queued", or_(never, old)).values(enqueued_at=now)
+        )
+        session.commit()
+        if res.rowcount == 1:
+            sent.append(job_id)
+    return sent
+
+
+def worker_seen(session: Session, name: str) -> None:
+    now = utcnow()
+    res = session.execute(update(WorkerHeartbeat).where(WorkerHeartbeat.name == name).values(seen_at=now))
+    if res.rowcount == 0:
+        session.add(WorkerHeartbeat(name=name, seen_at=now))
+    session.commit()
