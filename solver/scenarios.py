@@ -37,6 +37,7 @@ def _mode_infos(modes: PlateModes, indices: np.ndarray, kind: str) -> list[dict[
             "omega": float(omega[i]),
             "dominant_terms": [int(v) for v in modes.dominant_terms[i]],
             "kind": kind,
+            "vertical_mass_fraction": float(modes.vertical_mass_fraction[i]),
         }
         for k, i in enumerate(indices)
     ]
@@ -62,6 +63,7 @@ def _theory_result(modes: PlateModes, n_modes: int, grid: tuple[int, int] | None
         "basis_size": int(modes.vectors.shape[0]),
         "damping_ratio": modes.modal_damping_ratio,
         "rigid_frequencies_hz": modes.frequencies_hz[rigid].tolist(),
+        "floating_slab_frequency_hz": modes.floating_slab_frequency_hz,
         "elastic_frequencies_hz": modes.frequencies_hz[elastic].tolist(),
         "omega": modes.omega_parameter[elastic].tolist(),
         "modes": _mode_infos(modes, elastic, "flexural"),

@@ -203,6 +203,10 @@ class ModeInfo(BaseModel):
         ..., description="(m, n) of the largest beam-function product in w; m, n = 1 translation, 2 rotation"
     )
     kind: str = Field(..., description="'rigid' (heave, pitch, roll) or 'flexural'")
+    vertical_mass_fraction: float = Field(
+        ..., description="Vertical effective mass of the mode over the slab mass (how much a uniform "
+        "vertical excitation drives it; sums to 1 over all modes)"
+    )
 
 
 class ModeShapes(BaseModel):
@@ -222,6 +226,9 @@ class TheoryResult(BaseModel):
     damping_ratio: float = Field(..., description="Modal damping ratio ζ carried by every mode")
     rigid_frequencies_hz: list[float] = Field(
         ..., description="Heave, pitch, roll (zero for a free slab; on springs the floating-slab frequencies), Hz"
+    )
+    floating_slab_frequency_hz: float = Field(
+        ..., description="Heave frequency on the springs (the 'floating slab frequency'); 0 for a free slab, Hz"
     )
     elastic_frequencies_hz: list[float] = Field(..., description="First n_modes flexural frequencies, Hz")
     omega: list[float] = Field(..., description="Ω of the elastic modes (paper Eq. 38)")

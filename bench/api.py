@@ -1,0 +1,182 @@
+"""Service benchmark (figures printed, not asserted).
+
+Starts ``cvfst serve --workers 2`` on a temporary embedded setup (SQLite + filesystem broker) unless
+``--url`` points at a running service, then measures:
+
+1. the reference-slab modal analysis run in-process (baseline, one BLAS thread);
+2. its end-to-end time through the API with ``Prefer: wait`` (ratio to the baseline = service overhead);
+3. throughput of modal jobs with 2 workers (ratio to the ideal 2 / baseline);
+4. 200 concurrent submissions from an async httpx client: all accepted? p50/p95/p99 latency.
+
+Usage: ``python bench/api.py [--url http://host:port] [--submissions 200] [--jobs 20]``.
+CVFST_DATABASE_URL / CVFST_BROKER_URL in the environment switch the started service to PostgreSQL/Redis.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import platform
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import httpx  # noqa: E402
+import numpy as np  # noqa: E402
+
+REFERENCE: dict = {}  # the defaults are the reference slab (9.06 × 3.15 × 0.5 m, both theories, 20 modes)
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}; {platform.system()}"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_service(tmp: Path) -> tuple[subprocess.Popen, str]:
+    port = free_port()
+    env = {**os.environ, "CVFST_VAR_DIR": str(tmp / "var"), "PYTHONUNBUFFERED": "1"}
+    cvfst = str(Path(sys.executable).with_name("cvfst"))
+    log = open(tmp / "serve.log", "wb")  # noqa: SIM115 - lives as long as the service
+    proc = subprocess.Popen(
+        [cvfst, "serve", "--port", str(port), "--workers", "2"],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{url}/health", timeout=2).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.3)
+    os.killpg(proc.pid, signal.SIGTERM)
+    raise SystemExit(f"service did not become healthy; see {tmp / 'serve.log'}")
+
+
+def baseline_seconds(repeats: int = 3) -> float:
+    from solver.scenarios import run
+
+    run("modal_analysis", REFERENCE)  # warm imports and caches
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run("modal_analysis", REFERENCE)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def end_to_end_seconds(http: httpx.Client) -> float:
+    # Warm the workers with a different request, so the figure is the steady-state path.
+    http.post("/v1/modal-analyses?force=true", json={"n_modes": 3}, headers={"Prefer": "wait=60"})
+    t0 = time.perf_counter()
+    r = http.post("/v1/modal-analyses?force=true", json=REFERENCE, headers={"Prefer": "wait=60"})
+    elapsed = time.perf_counter() - t0
+    if r.status_code != 200 or r.json()["status"] != "succeeded":
+        raise SystemExit(f"reference job did not finish within Prefer: wait: {r.status_code} {r.text[:300]}")
+    return elapsed
+
+
+async def burst(url: str, n: int) -> tuple[list[float], list[str], int]:
+    limits = httpx.Limits(max_connections=n, max_keepalive_connections=n)
+    async with httpx.AsyncClient(base_url=url, timeout=120, limits=limits) as client:
+
+        async def one(k: int) -> tuple[float, int, str]:
+            t0 = time.perf_counter()
+            r = await client.post(
+                "/v1/modal-analyses?force=true", json={"n_modes": 20, "theories": ["kirchhoff"]}
+            )
+            return time.perf_counter() - t0, r.status_code, r.json().get("id", "")
+
+        results = await asyncio.gather(*(one(k) for k in range(n)))
+    latencies = [t for t, _, _ in results]
+    accepted = sum(1 for _, code, _ in results if code == 202)
+    return latencies, [i for _, code, i in results if code == 202], accepted
+
+
+def throughput(http: httpx.Client, n_jobs: int, timeout: float = 600) -> float:
+    t0 = time.perf_counter()
+    ids = [http.post("/v1/modal-analyses?force=true", json=REFERENCE).json()["id"] for _ in range(n_jobs)]
+    pending = set(ids)
+    deadline = time.monotonic() + timeout
+    while pending and time.monotonic() < deadline:
+        page = http.get("/v1/jobs", params={"status": "succeeded", "limit": 200}).json()
+        pending -= {j["id"] for j in page["items"]}
+        time.sleep(0.2)
+    if pending:
+        raise SystemExit(f"{len(pending)} jobs did not finish within {timeout:g} s")
+    return n_jobs / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--url", help="benchmark a running service instead of starting one")
+    ap.add_argument("--submissions", type=int, default=200)
+    ap.add_argument("--jobs", type=int, default=20, help="modal jobs for the throughput figure")
+    args = ap.parse_args()
+
+    print(f"machine: {machine()}")
+    tmp = Path(tempfile.mkdtemp(prefix="cvfst-bench-"))
+    proc = None
+    url = args.url
+    if url is None:
+        proc, url = start_service(tmp)
+        print(f"service: cvfst serve --workers 2 at {url} (embedded default, {tmp / 'var'})")
+    try:
+        base = baseline_seconds()
+        print(f"baseline: reference-slab modal analysis in-process        {base * 1e3:8.1f} ms")
+        with httpx.Client(base_url=url, timeout=120) as http:
+            e2e = end_to_end_seconds(http)
+            print(f"end to end: POST + Prefer: wait, same request            {e2e * 1e3:8.1f} ms"
+                  f"   ratio to baseline {e2e / base:5.2f}")  # fmt: skip
+
+            rate = throughput(http, args.jobs)
+            ideal = 2 / base
+            print(f"throughput: {args.jobs} reference modal jobs, 2 workers   {rate:8.2f} jobs/s"
+                  f"   ratio to ideal 2/baseline ({ideal:.2f}/s) {rate / ideal:5.2f}")  # fmt: skip
+            lat, ids, accepted = asyncio.run(burst(url, args.submissions))
+            p50, p95, p99 = np.percentile(np.asarray(lat) * 1e3, [50, 95, 99])
+            worst = max(lat) * 1e3
+            print(f"burst: {args.submissions} concurrent POSTs, {accepted} accepted (202); latency "
+                  f"p50 {p50:.0f} ms, p95 {p95:.0f} ms, p99 {p99:.0f} ms, max {worst:.0f} ms")  # fmt: skip
+            # Cancel the burst: the workers then skip its messages (claim fails on a cancelled row).
+            t0 = time.perf_counter()
+            for job_id in ids:
+                http.delete(f"/v1/jobs/{job_id}")
+            print(f"cancel: {len(ids)} DELETEs in {time.perf_counter() - t0:.2f} s")
+
+    finally:
+        if proc is not None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+
+
+if __name__ == "__main__":
+    main()
