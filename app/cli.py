@@ -46,14 +46,82 @@ def _run_scenario(kind: str, path: str) -> int:
     return 0
 
 
+def _add_serve_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "serve", help="run the HTTP API and a job worker on this machine (settings from CVFST_* variables)"
+    )
+    p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
+    p.add_argument("--workers", type=int, default=1, help="job worker processes (default 1)")
+
+
+def worker_command(concurrency: int) -> list[str]:
+    """The Celery worker command line used by ``cvfst serve`` (and mirrored in docker-compose.yml)."""
+    return [
+        sys.executable, "-m", "celery", "-A", "worker.celery_app", "worker",
+        "--concurrency", str(concurrency), "--pool", "prefork", "--loglevel", "INFO",
+        "--without-gossip", "--without-mingle", "--without-heartbeat",
+    ]  # fmt: skip
+
+
+def _serve(host: str, port: int, workers: int) -> int:
+    """Migrate, start a supervised Celery worker subprocess, then serve the API in this process."""
+    import subprocess
+    import threading
+    import time
+
+    import uvicorn
+
+    from .migrate import upgrade
+    from .settings import get_settings
+
+    settings = get_settings()
+    upgrade()
+    stopping = threading.Event()
+    current: dict[str, subprocess.Popen] = {}
+
+    def supervise() -> None:
+        # Keep one worker running: a crashed worker is restarted (the reaper then recovers its job).
+        while not stopping.is_set():
+            proc = subprocess.Popen(worker_command(max(1, workers)))
+            current["worker"] = proc
+            while proc.poll() is None and not stopping.is_set():
+                time.sleep(0.5)
+            if not stopping.is_set():
+                print(f"cvfst: worker exited with {proc.returncode}; restarting", file=sys.stderr, flush=True)
+                time.sleep(1.0)
+
+    threading.Thread(target=supervise, name="worker-supervisor", daemon=True).start()
+    print(
+        f"CVFST API on http://{host}:{port}  (docs http://{host}:{port}/docs; database "
+        f"{settings.resolved_database_url}; broker {settings.resolved_broker_url})",
+        flush=True,
+    )
+    try:
+        uvicorn.run("app.main:app", host=host, port=port, log_level="warning")
+    finally:
+        stopping.set()
+        proc = current.get("worker")
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="cvfst", description="Coupled vehicle - floating slab track dynamics")
     sub = parser.add_subparsers(dest="command", required=True)
     p_modal = sub.add_parser("modal", help="slab natural frequencies and mode shapes (JSON request file or -)")
     p_modal.add_argument("request", help="path of the request JSON, or - for standard input")
+    _add_serve_parser(sub)
     args = parser.parse_args(argv)
     if args.command == "modal":
         return _run_scenario("modal_analysis", args.request)
+    if args.command == "serve":
+        return _serve(args.host, args.port, args.workers)
     parser.error(f"unknown command {args.command}")
     return 2
 

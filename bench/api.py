@@ -107,9 +107,7 @@ async def burst(url: str, n: int) -> tuple[list[float], list[str], int]:
 
         async def one(k: int) -> tuple[float, int, str]:
             t0 = time.perf_counter()
-            r = await client.post(
-                "/v1/modal-analyses?force=true", json={"n_modes": 20, "theories": ["kirchhoff"]}
-            )
+            r = await client.post("/v1/modal-analyses?force=true", json={"n_modes": 20, "theories": ["kirchhoff"]})
             return time.perf_counter() - t0, r.status_code, r.json().get("id", "")
 
         results = await asyncio.gather(*(one(k) for k in range(n)))

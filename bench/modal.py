@@ -39,14 +39,25 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     slab = Slab()
-    print(f"machine: {platform.machine()} {platform.processor()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, NumPy {np.__version__}, BLAS threads 1")
+    print(
+        f"machine: {platform.machine()} {platform.processor()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, NumPy {np.__version__}, BLAS threads 1"
+    )
     print("slab: 9.06 x 3.15 x 0.5 m, first 20 elastic modes, free edges\n")
 
     def ref(theory, px=None, py=None):
-        return reference_plate_frequencies(slab.length, slab.width, slab.thickness, slab.youngs_modulus,
-                                           slab.poisson_ratio, slab.density, slab.shear_factor,
-                                           theory=theory, px=px, py=py)["elastic_hz"]
+        return reference_plate_frequencies(
+            slab.length,
+            slab.width,
+            slab.thickness,
+            slab.youngs_modulus,
+            slab.poisson_ratio,
+            slab.density,
+            slab.shear_factor,
+            theory=theory,
+            px=px,
+            py=py,
+        )["elastic_hz"]
 
     truth = {}
     for theory in ("mindlin", "kirchhoff"):
@@ -73,11 +84,21 @@ def main() -> None:
         if np.max(np.abs(f / truth["mindlin"] - 1)) <= target:
             break
     t_eq, f = best_time(lambda: ref("mindlin", px, py), max(1, args.repeat // 2))
-    rows.append((f"reference Legendre Ritz mindlin, degrees ({px}, {py}) [equal accuracy]", t_eq,
-                 np.max(np.abs(np.asarray(f) / truth["mindlin"] - 1))))
+    rows.append(
+        (
+            f"reference Legendre Ritz mindlin, degrees ({px}, {py}) [equal accuracy]",
+            t_eq,
+            np.max(np.abs(np.asarray(f) / truth["mindlin"] - 1)),
+        )
+    )
     t_def, f = best_time(lambda: ref("mindlin"), 1)
-    rows.append(("reference Legendre Ritz mindlin, default degrees", t_def,
-                 np.max(np.abs(np.asarray(f) / truth["mindlin"] - 1))))
+    rows.append(
+        (
+            "reference Legendre Ritz mindlin, default degrees",
+            t_def,
+            np.max(np.abs(np.asarray(f) / truth["mindlin"] - 1)),
+        )
+    )
 
     print(f"{'model':70s} {'time (s)':>10s} {'max err':>10s}")
     for name, t, err in rows:

@@ -43,20 +43,43 @@ def table(header: list[str], rows: list[list]) -> str:
 
 
 def reference(slab: Slab, theory: str, springs=None, n_modes: int = 20) -> np.ndarray:
-    return np.asarray(reference_plate_frequencies(
-        slab.length, slab.width, slab.thickness, slab.youngs_modulus, slab.poisson_ratio, slab.density,
-        slab.shear_factor, theory=theory, springs=springs, n_modes=n_modes)["elastic_hz"])
+    return np.asarray(
+        reference_plate_frequencies(
+            slab.length,
+            slab.width,
+            slab.thickness,
+            slab.youngs_modulus,
+            slab.poisson_ratio,
+            slab.density,
+            slab.shear_factor,
+            theory=theory,
+            springs=springs,
+            n_modes=n_modes,
+        )["elastic_hz"]
+    )
 
 
 def section_beams() -> str:
-    out = ["## 1. Free-free beam functions", "",
-           "Euler-Bernoulli roots of cos λ cosh λ = 1 against the published 15-digit values:", ""]
+    out = [
+        "## 1. Free-free beam functions",
+        "",
+        "Euler-Bernoulli roots of cos λ cosh λ = 1 against the published 15-digit values:",
+        "",
+    ]
     ours = euler_free_free_roots(5)
-    out.append(table(["mode", "published λ", "CVFST λ", "relative error"],
-                     [[i + 1, EULER[i], float(ours[i]), f"{abs(ours[i] / EULER[i] - 1):.1e}"] for i in range(5)]))
-    out += ["", "Timoshenko roots b (b² = ρAl⁴ω²/EI, ν = 0.2, κ = 5/6) from the frequency equation (paper "
-            "Eq. 9) against an independent 1-D p-version finite element model (`tests/reference/timoshenko_fe.py`, "
-            "Legendre polynomials for w and ψ, converged to 1e-10):", ""]
+    out.append(
+        table(
+            ["mode", "published λ", "CVFST λ", "relative error"],
+            [[i + 1, EULER[i], float(ours[i]), f"{abs(ours[i] / EULER[i] - 1):.1e}"] for i in range(5)],
+        )
+    )
+    out += [
+        "",
+        "Timoshenko roots b (b² = ρAl⁴ω²/EI, ν = 0.2, κ = 5/6) from the frequency equation (paper "
+        "Eq. 9) against an independent 1-D p-version finite element model (`tests/reference/timoshenko_fe.py`, "
+        "Legendre polynomials for w and ψ, converged to 1e-10):",
+        "",
+    ]
     rows = []
     for hl in (0.05, 0.1, 0.2):
         ours = timoshenko_free_free_roots(6, *timoshenko_parameters(1.0, hl, 0.2, 5 / 6))
@@ -73,26 +96,33 @@ def _lam(modes, slab):
 
 def section_kirchhoff_square() -> str:
     slab = Slab(length=1.0, width=1.0, thickness=0.01, poisson_ratio=0.3)
-    cases = [("coupled, enriched, 6 × 6 (default enrichment)", dict(terms=(6, 6))),
-             ("coupled, enriched, 10 × 10", dict(terms=(10, 10))),
-             ("coupled, plain beam functions, 10 × 10", dict(terms=(10, 10), enrichment=())),
-             ("coupled, plain beam functions, 24 × 24", dict(terms=(24, 24), enrichment=())),
-             ("decoupled (paper Eq. B8), 10 × 10", dict(terms=(10, 10), method="decoupled"))]
+    cases = [
+        ("coupled, enriched, 6 × 6 (default enrichment)", dict(terms=(6, 6))),
+        ("coupled, enriched, 10 × 10", dict(terms=(10, 10))),
+        ("coupled, plain beam functions, 10 × 10", dict(terms=(10, 10), enrichment=())),
+        ("coupled, plain beam functions, 24 × 24", dict(terms=(24, 24), enrichment=())),
+        ("decoupled (paper Eq. B8), 10 × 10", dict(terms=(10, 10), method="decoupled")),
+    ]
     rows = []
     for label, kw in cases:
         lam = _lam(modal_analysis(slab, "kirchhoff", **kw), slab)[:6]
         rows.append([label] + [f"{v:.3f} ({100 * (v / r - 1):+.3f} %)" for v, r in zip(lam, LEISSA, strict=True)])
-    return "\n".join([
-        "## 2. Thin (Kirchhoff) FFFF square plate, ν = 0.3", "",
-        "λ = ωa²√(ρh/D) against Leissa (1973) / Narita: 13.468, 19.596, 24.270, 34.801, 34.801, 61.093.", "",
-        table(["model", "1", "2", "3", "4", "5", "6"], rows), "",
-        "Plain free-free beam functions all have X'' = X''' = 0 at their ends, whereas a free plate edge has "
-        "w,xx = −ν w,yy: the products impose a wrong edge condition that the Ritz method relaxes only like "
-        "1/N. Adding the four polynomials P₂…P₅(2ξ − 1) to every 1-D set (and, for the Mindlin rotations, "
-        "their derivatives) restores the edge freedom; the coupled model is then exact to the digits "
-        "published with 6 × 6 beam functions. The decoupled method is the paper's; it drops every coupling "
-        "between different (m, n) and is stiff for twisting modes.",
-    ])
+    return "\n".join(
+        [
+            "## 2. Thin (Kirchhoff) FFFF square plate, ν = 0.3",
+            "",
+            "λ = ωa²√(ρh/D) against Leissa (1973) / Narita: 13.468, 19.596, 24.270, 34.801, 34.801, 61.093.",
+            "",
+            table(["model", "1", "2", "3", "4", "5", "6"], rows),
+            "",
+            "Plain free-free beam functions all have X'' = X''' = 0 at their ends, whereas a free plate edge has "
+            "w,xx = −ν w,yy: the products impose a wrong edge condition that the Ritz method relaxes only like "
+            "1/N. Adding the four polynomials P₂…P₅(2ξ − 1) to every 1-D set (and, for the Mindlin rotations, "
+            "their derivatives) restores the edge freedom; the coupled model is then exact to the digits "
+            "published with 6 × 6 beam functions. The decoupled method is the paper's; it drops every coupling "
+            "between different (m, n) and is stiff for twisting modes.",
+        ]
+    )
 
 
 def section_reference_slab() -> tuple[str, dict]:
@@ -108,28 +138,54 @@ def section_reference_slab() -> tuple[str, dict]:
     m_ref, m_c, m_d, _ = data["mindlin"]
     k_ref, k_c, k_d, _ = data["kirchhoff"]
     for i in range(20):
-        rows.append([i + 1, "({}, {})".format(*m_c.dominant_terms[m_c.elastic[i]]),
-                     float(m_ref[i]), float(m_c.elastic_frequencies_hz[i]),
-                     f"{100 * (m_c.elastic_frequencies_hz[i] / m_ref[i] - 1):+.4f}",
-                     f"{100 * (m_d.elastic_frequencies_hz[i] / m_ref[i] - 1):+.2f}",
-                     float(k_ref[i]), f"{100 * (k_c.elastic_frequencies_hz[i] / k_ref[i] - 1):+.5f}",
-                     f"{100 * (k_d.elastic_frequencies_hz[i] / k_ref[i] - 1):+.2f}",
-                     f"{m_c.elastic_frequencies_hz[i] / k_c.elastic_frequencies_hz[i]:.4f}"])
-    text = "\n".join([
-        "## 3. The reference slab: 9.06 × 3.15 × 0.5 m, E = 36 GPa, ν = 0.2, ρ = 2500 kg/m³, free edges", "",
-        f"Default coupled bases: Mindlin {m_c.terms[0]} × {m_c.terms[1]}, Kirchhoff {k_c.terms[0]} × {k_c.terms[1]} "
-        "beam functions plus the enrichment. Reference: the independent Legendre Ritz model "
-        "(`tests/reference/legendre_plate.py`, polynomial degrees chosen to converge to ~1e-6, point-wise "
-        "assembly, resolves the free-edge boundary layer). Sorted modes, dominant (m, n) of the Mindlin mode "
-        "(m, n = 1: translation, 2: rotation, ≥ 3: elastic beam functions).", "",
-        table(["N", "(m, n)", "Mindlin ref. Hz", "Mindlin coupled Hz", "coupled err %", "decoupled err %",
-               "Kirchhoff ref. Hz", "coupled err %", "decoupled err %", "k_f"], rows), "",
-        f"Largest error of the first 20 elastic frequencies: Mindlin coupled "
-        f"{100 * np.max(np.abs(m_c.elastic_frequencies_hz[:20] / m_ref - 1)):.3f} % (target 0.5 %), "
-        f"Kirchhoff coupled {100 * np.max(np.abs(k_c.elastic_frequencies_hz[:20] / k_ref - 1)):.4f} %; "
-        f"the decoupled method is up to {100 * np.max(m_d.elastic_frequencies_hz[:20] / m_ref - 1):.1f} % "
-        "(Mindlin) high, mostly on the twisting modes (m or n = 2).",
-    ])
+        rows.append(
+            [
+                i + 1,
+                "({}, {})".format(*m_c.dominant_terms[m_c.elastic[i]]),
+                float(m_ref[i]),
+                float(m_c.elastic_frequencies_hz[i]),
+                f"{100 * (m_c.elastic_frequencies_hz[i] / m_ref[i] - 1):+.4f}",
+                f"{100 * (m_d.elastic_frequencies_hz[i] / m_ref[i] - 1):+.2f}",
+                float(k_ref[i]),
+                f"{100 * (k_c.elastic_frequencies_hz[i] / k_ref[i] - 1):+.5f}",
+                f"{100 * (k_d.elastic_frequencies_hz[i] / k_ref[i] - 1):+.2f}",
+                f"{m_c.elastic_frequencies_hz[i] / k_c.elastic_frequencies_hz[i]:.4f}",
+            ]
+        )
+    text = "\n".join(
+        [
+            "## 3. The reference slab: 9.06 × 3.15 × 0.5 m, E = 36 GPa, ν = 0.2, ρ = 2500 kg/m³, free edges",
+            "",
+            f"Default coupled bases: Mindlin {m_c.terms[0]} × {m_c.terms[1]}, "
+            f"Kirchhoff {k_c.terms[0]} × {k_c.terms[1]} "
+            "beam functions plus the enrichment. Reference: the independent Legendre Ritz model "
+            "(`tests/reference/legendre_plate.py`, polynomial degrees chosen to converge to ~1e-6, point-wise "
+            "assembly, resolves the free-edge boundary layer). Sorted modes, dominant (m, n) of the Mindlin mode "
+            "(m, n = 1: translation, 2: rotation, ≥ 3: elastic beam functions).",
+            "",
+            table(
+                [
+                    "N",
+                    "(m, n)",
+                    "Mindlin ref. Hz",
+                    "Mindlin coupled Hz",
+                    "coupled err %",
+                    "decoupled err %",
+                    "Kirchhoff ref. Hz",
+                    "coupled err %",
+                    "decoupled err %",
+                    "k_f",
+                ],
+                rows,
+            ),
+            "",
+            f"Largest error of the first 20 elastic frequencies: Mindlin coupled "
+            f"{100 * np.max(np.abs(m_c.elastic_frequencies_hz[:20] / m_ref - 1)):.3f} % (target 0.5 %), "
+            f"Kirchhoff coupled {100 * np.max(np.abs(k_c.elastic_frequencies_hz[:20] / k_ref - 1)):.4f} %; "
+            f"the decoupled method is up to {100 * np.max(m_d.elastic_frequencies_hz[:20] / m_ref - 1):.1f} % "
+            "(Mindlin) high, mostly on the twisting modes (m or n = 2).",
+        ]
+    )
     return text, data
 
 
@@ -143,14 +199,25 @@ def section_convergence() -> str:
         e_p = 100 * np.max(plain.elastic_frequencies_hz[:20] / ref - 1)
         e_r = 100 * np.max(rich.elastic_frequencies_hz[:20] / ref - 1)
         rows.append([f"{nx} × {ny}", f"{e_p:.3f}", f"{e_r:.4f}", rich.vectors.shape[0]])
-    return "\n".join([
-        "## 4. Convergence with the basis size (reference slab, Mindlin, first 20 elastic modes)", "",
-        "Largest relative error against the reference. Along the width a 0.5 m thick, 3.15 m long "
-        "Timoshenko beam has only 8 flexural beam functions below its second-spectrum cut-off, so "
-        "Ny ≤ 10 there; the enrichment polynomials carry the rest.", "",
-        table(["terms (Nx × Ny)", "plain beam functions, max err %", "enriched (default), max err %", "unknowns"],
-              rows),
-    ])
+    return "\n".join(
+        [
+            "## 4. Convergence with the basis size (reference slab, Mindlin, first 20 elastic modes)",
+            "",
+            "Largest relative error against the reference. Along the width a 0.5 m thick, 3.15 m long "
+            "Timoshenko beam has only 8 flexural beam functions below its second-spectrum cut-off, so "
+            "Ny ≤ 10 there; the enrichment polynomials carry the rest.",
+            "",
+            table(
+                [
+                    "terms (Nx × Ny)",
+                    "plain beam functions, max err %",
+                    "enriched (default), max err %",
+                    "unknowns",
+                ],
+                rows,
+            ),
+        ]
+    )
 
 
 def section_proportions() -> str:
@@ -163,15 +230,27 @@ def section_proportions() -> str:
             modes = modal_analysis(slab, "mindlin")
             dt = time.perf_counter() - t0
             err = modes.elastic_frequencies_hz[:20] / ref - 1
-            rows.append([f"{hw:.3g}", f"{lw:.3g}", f"{modes.terms[0]} × {modes.terms[1]}",
-                         f"{100 * err.max():.4f}", f"{100 * err.min():+.5f}", f"{dt * 1000:.0f}"])
-    return "\n".join([
-        "## 5. Mindlin FFFF plates over the range of slab proportions (W = 3.15 m, ν = 0.2)", "",
-        "Default coupled model against the Legendre reference, first 20 elastic modes. The errors are "
-        "positive (Ritz bounds from above); the largest, for the thinnest plates, come from the free-edge "
-        "boundary layer (width ≈ 0.3 h) that smooth beam functions cannot resolve.", "",
-        table(["h/W", "L/W", "terms", "max err %", "min err %", "time ms"], rows),
-    ])
+            rows.append(
+                [
+                    f"{hw:.3g}",
+                    f"{lw:.3g}",
+                    f"{modes.terms[0]} × {modes.terms[1]}",
+                    f"{100 * err.max():.4f}",
+                    f"{100 * err.min():+.5f}",
+                    f"{dt * 1000:.0f}",
+                ]
+            )
+    return "\n".join(
+        [
+            "## 5. Mindlin FFFF plates over the range of slab proportions (W = 3.15 m, ν = 0.2)",
+            "",
+            "Default coupled model against the Legendre reference, first 20 elastic modes. The errors are "
+            "positive (Ritz bounds from above); the largest, for the thinnest plates, come from the free-edge "
+            "boundary layer (width ≈ 0.3 h) that smooth beam functions cannot resolve.",
+            "",
+            table(["h/W", "L/W", "terms", "max err %", "min err %", "time ms"], rows),
+        ]
+    )
 
 
 def section_springs() -> str:
@@ -183,19 +262,46 @@ def section_springs() -> str:
         springs = SpringSupport(6.9e6, 7.5e4, positions)
         modes = modal_analysis(slab, "mindlin", springs=springs)
         est = np.sqrt(springs.total_stiffness / slab.mass) / (2 * np.pi)
-        ref = reference_plate_frequencies(9.06, 3.15, 0.5, E, 0.2, 2500, theory="mindlin",
-                                          springs=np.column_stack([positions, np.full(26, 6.9e6)]))
-        rows.append([label, f"{est:.4f}", f"{modes.floating_slab_frequency_hz:.4f}",
-                     ", ".join(f"{f:.3f}" for f in modes.rigid_frequencies_hz),
-                     ", ".join(f"{f:.3f}" for f in ref["rigid_hz"]),
-                     f"{100 * np.max(np.abs(modes.elastic_frequencies_hz[:20] / ref['elastic_hz'] - 1)):.4f}"])
-    return "\n".join([
-        "## 6. Slab on 26 steel springs (k = 6.9 MN/m, two rows of 13 at 0.65 m pitch)", "",
-        table(["slab", "√(Σk/m)/2π Hz", "heave Hz", "rigid modes Hz", "reference rigid Hz",
-               "elastic max err %"], rows), "",
-        "The heave frequency of a stiff slab equals the rigid-body estimate; the real slab's heave is a "
-        "little lower because the springs also bend it.",
-    ])
+        ref = reference_plate_frequencies(
+            9.06,
+            3.15,
+            0.5,
+            E,
+            0.2,
+            2500,
+            theory="mindlin",
+            springs=np.column_stack([positions, np.full(26, 6.9e6)]),
+        )
+        rows.append(
+            [
+                label,
+                f"{est:.4f}",
+                f"{modes.floating_slab_frequency_hz:.4f}",
+                ", ".join(f"{f:.3f}" for f in modes.rigid_frequencies_hz),
+                ", ".join(f"{f:.3f}" for f in ref["rigid_hz"]),
+                f"{100 * np.max(np.abs(modes.elastic_frequencies_hz[:20] / ref['elastic_hz'] - 1)):.4f}",
+            ]
+        )
+    return "\n".join(
+        [
+            "## 6. Slab on 26 steel springs (k = 6.9 MN/m, two rows of 13 at 0.65 m pitch)",
+            "",
+            table(
+                [
+                    "slab",
+                    "√(Σk/m)/2π Hz",
+                    "heave Hz",
+                    "rigid modes Hz",
+                    "reference rigid Hz",
+                    "elastic max err %",
+                ],
+                rows,
+            ),
+            "",
+            "The heave frequency of a stiff slab equals the rigid-body estimate; the real slab's heave is a "
+            "little lower because the springs also bend it.",
+        ]
+    )
 
 
 def figure_mode_shapes() -> str:
@@ -237,9 +343,15 @@ def figure_frequency_ratio() -> str:
     ax.legend()
     fig.savefig(FIG / "frequency_ratio_fig13.png", dpi=110)
     plt.close(fig)
-    return "\n".join(["![frequency ratio](figures/frequency_ratio_fig13.png)", "",
-                      table(["h (m)", "η1 = h/W", "k_f(1)", "k_f(10)", "k_f(20)"], rows), "",
-                      "k_f falls with the mode order and with the thickness ratio, as the paper reports."])
+    return "\n".join(
+        [
+            "![frequency ratio](figures/frequency_ratio_fig13.png)",
+            "",
+            table(["h (m)", "η1 = h/W", "k_f(1)", "k_f(10)", "k_f(20)"], rows),
+            "",
+            "k_f falls with the mode order and with the thickness ratio, as the paper reports.",
+        ]
+    )
 
 
 def main() -> None:
@@ -263,8 +375,22 @@ def main() -> None:
         "",
     ]
     text, _ = section_reference_slab()
-    parts += [text, "", section_convergence(), "", section_proportions(), "", section_springs(), "",
-              "## 7. Figures", "", figure_mode_shapes(), "", figure_frequency_ratio(), ""]
+    parts += [
+        text,
+        "",
+        section_convergence(),
+        "",
+        section_proportions(),
+        "",
+        section_springs(),
+        "",
+        "## 7. Figures",
+        "",
+        figure_mode_shapes(),
+        "",
+        figure_frequency_ratio(),
+        "",
+    ]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
     (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")

@@ -100,8 +100,10 @@ def timoshenko_free_free_roots(n_roots: int, r2: float, s2: float) -> np.ndarray
     b_cut = second_spectrum_cutoff(r2, s2)
     # The Euler estimate bounds where the n-th root can lie (shear and rotary inertia lower b).
     b_grid, sign_change = _brackets(r2, s2, min(b_cut * (1.0 - 1e-12), ((n_roots + 1.0) * np.pi) ** 2))
-    roots = [brentq(frequency_equation, b_grid[i], b_grid[i + 1], args=(r2, s2), xtol=1e-14, rtol=1e-15)
-             for i in sign_change[:n_roots]]
+    roots = [
+        brentq(frequency_equation, b_grid[i], b_grid[i + 1], args=(r2, s2), xtol=1e-14, rtol=1e-15)
+        for i in sign_change[:n_roots]
+    ]
     if len(roots) < n_roots:
         raise ValueError(
             f"only {len(roots)} flexural roots of the free-free Timoshenko beam lie below the "
@@ -222,13 +224,18 @@ class BeamFunctions:
         circ = [(c, s), (-s, c), (-c, -s), (s, -c)]
         if not slope:
             cj, sj = circ[d % 4]
-            return np.vstack([out[:2], a[:, 0:1] * (-k) ** d * e1 + a[:, 1:2] * k**d * e2
-                              + q**d * (a[:, 2:3] * cj + a[:, 3:4] * sj)])
+            return np.vstack(
+                [
+                    out[:2],
+                    a[:, 0:1] * (-k) ** d * e1 + a[:, 1:2] * k**d * e2 + q**d * (a[:, 2:3] * cj + a[:, 3:4] * sj),
+                ]
+            )
         p1, p2, dq = self._slope_factors()
         # Ψ = a1 p1 e1 + a2 p2 e2 + dq (a3 sin − a4 cos)   (from X'' − Ψ' + b²s² X = 0)
         cj, sj = circ[d % 4]
-        psi = (a[:, 0:1] * p1 * (-k) ** d * e1 + a[:, 1:2] * p2 * k**d * e2
-               + dq * q**d * (a[:, 2:3] * sj - a[:, 3:4] * cj))
+        psi = (
+            a[:, 0:1] * p1 * (-k) ** d * e1 + a[:, 1:2] * p2 * k**d * e2 + dq * q**d * (a[:, 2:3] * sj - a[:, 3:4] * cj)
+        )
         return np.vstack([out[:2], psi])
 
     def _slope_factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -259,9 +266,7 @@ def _boundary_matrix(b: float, r2: float, s2: float) -> np.ndarray:
     return m / np.abs(m).max(axis=1, keepdims=True)
 
 
-def free_free_beam_functions(
-    n_terms: int, length: float, r2: float = 0.0, s2: float = 0.0
-) -> BeamFunctions:
+def free_free_beam_functions(n_terms: int, length: float, r2: float = 0.0, s2: float = 0.0) -> BeamFunctions:
     """Build ``n_terms`` free-free beam functions (2 rigid + ``n_terms − 2`` elastic).
 
     ``r2 = s2 = 0`` gives the Euler-Bernoulli functions of the thin plate.

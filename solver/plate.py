@@ -22,7 +22,6 @@ from functools import cached_property
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 
 from .beams import BeamFunctions, count_roots_below_cutoff, free_free_beam_functions, timoshenko_parameters
 from .slab import Slab, SpringSupport
@@ -90,8 +89,14 @@ def _legendre_set(degrees: Sequence[int], length: float) -> FunctionSet:
 
     def evaluate(xi: np.ndarray, d: int) -> np.ndarray:
         t = 2.0 * np.asarray(xi) - 1.0
-        return np.array([np.polynomial.legendre.legval(t, np.polynomial.legendre.legder(c, d)) * 2.0**d
-                         if d else np.polynomial.legendre.legval(t, c) for c in coeffs]).reshape(len(coeffs), -1)
+        return np.array(
+            [
+                np.polynomial.legendre.legval(t, np.polynomial.legendre.legder(c, d)) * 2.0**d
+                if d
+                else np.polynomial.legendre.legval(t, c)
+                for c in coeffs
+            ]
+        ).reshape(len(coeffs), -1)
 
     return FunctionSet(evaluate, length, np.zeros(len(degrees), dtype=int))
 
@@ -99,8 +104,11 @@ def _legendre_set(degrees: Sequence[int], length: float) -> FunctionSet:
 def _join(*sets: FunctionSet) -> FunctionSet:
     """One set made of the members of several sets, in order."""
     sets = [s for s in sets if len(s)]
-    return FunctionSet(lambda xi, d: np.vstack([s.evaluate(xi, d) for s in sets]), sets[0].length,
-                       np.concatenate([s.index for s in sets]))
+    return FunctionSet(
+        lambda xi, d: np.vstack([s.evaluate(xi, d) for s in sets]),
+        sets[0].length,
+        np.concatenate([s.index for s in sets]),
+    )
 
 
 def _rotation_set(beam: BeamFunctions) -> FunctionSet:
@@ -133,10 +141,12 @@ class PlateBasis:
     @cached_property
     def index_pairs(self) -> np.ndarray:
         """(m, n) of every degree of freedom, shape (size, 2)."""
-        return np.vstack([
-            np.column_stack([np.repeat(fx.index, len(fy)), np.tile(fy.index, len(fx))])
-            for fx, fy in self.fields.values()
-        ])
+        return np.vstack(
+            [
+                np.column_stack([np.repeat(fx.index, len(fy)), np.tile(fy.index, len(fx))])
+                for fx, fy in self.fields.values()
+            ]
+        )
 
     @cached_property
     def symmetry_class(self) -> np.ndarray:
@@ -212,8 +222,10 @@ def plate_basis(
         # The rotation set also gets the derivatives of the deflection polynomials (degree k − 1), so
         # that ψ = −∇w is representable and thin slabs do not lock in shear.
         rotation_degrees = sorted(set(enrichment) | {k - 1 for k in enrichment if k > 1} - {0})
-        return (_join(X, _legendre_set(enrichment, beam.length)),
-                _join(Psi, _legendre_set(rotation_degrees, beam.length)))
+        return (
+            _join(X, _legendre_set(enrichment, beam.length)),
+            _join(Psi, _legendre_set(rotation_degrees, beam.length)),
+        )
 
     if theory == "kirchhoff":
         X, _ = sets(free_free_beam_functions(nx, slab.length))
@@ -331,9 +343,11 @@ def _blocks(K: np.ndarray, M: np.ndarray, classes: np.ndarray) -> list[np.ndarra
     groups = [np.nonzero(classes == c)[0] for c in np.unique(classes)]
     scale_k, scale_m = np.abs(np.diag(K)).max(), np.abs(np.diag(M)).max()
     for i, gi in enumerate(groups):
-        for gj in groups[i + 1:]:
-            if (np.abs(K[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_k
-                    or np.abs(M[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_m):
+        for gj in groups[i + 1 :]:
+            if (
+                np.abs(K[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_k
+                or np.abs(M[np.ix_(gi, gj)]).max(initial=0) > 1e-10 * scale_m
+            ):
                 return [np.arange(len(classes))]
     return groups
 
@@ -425,8 +439,9 @@ class PlateModes:
     def modal_damping_ratio(self) -> float:
         return self.slab.damping_ratio
 
-    def shapes_at(self, points: np.ndarray, modes: np.ndarray | None = None, field: str = "w",
-                  dx: int = 0, dy: int = 0) -> np.ndarray:
+    def shapes_at(
+        self, points: np.ndarray, modes: np.ndarray | None = None, field: str = "w", dx: int = 0, dy: int = 0
+    ) -> np.ndarray:
         """Mass-normalised mode shapes at slab points ``(x, y)`` (m); shape (n_points, n_modes).
 
         ``field`` is ``"w"`` (deflection, m per unit modal coordinate) or, for Mindlin, ``"psix"`` /
@@ -437,8 +452,9 @@ class PlateModes:
         vec = self.vectors[self.basis.offsets[field]]
         return phi @ (vec if modes is None else vec[:, modes])
 
-    def shapes_on_grid(self, nx: int = 41, ny: int = 15, modes: np.ndarray | None = None,
-                       field: str = "w") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def shapes_on_grid(
+        self, nx: int = 41, ny: int = 15, modes: np.ndarray | None = None, field: str = "w"
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mode shapes on a regular ``nx × ny`` grid: ``(x, y, values)`` with values (n_modes, ny, nx)."""
         x = np.linspace(0.0, self.slab.length, nx)
         y = np.linspace(0.0, self.slab.width, ny)
@@ -519,9 +535,13 @@ def modal_analysis(
     rigid_fraction = np.sum((rigid_subspace.T @ M @ vectors) ** 2, axis=0)
     kind = np.full(len(omega), "flexural", dtype=object)
     if theory == "mindlin":
-        rotary = sum(np.sum(vectors[basis.offsets[f]] * (M[basis.offsets[f], basis.offsets[f]]
-                                                          @ vectors[basis.offsets[f]]), axis=0)
-                     for f in ("psix", "psiy"))
+        rotary = sum(
+            np.sum(
+                vectors[basis.offsets[f]] * (M[basis.offsets[f], basis.offsets[f]] @ vectors[basis.offsets[f]]),
+                axis=0,
+            )
+            for f in ("psix", "psiy")
+        )
         kind[rotary > 0.5] = "thickness_shear"
     # The three rigid-body modes: the modes with the largest rigid-body content.
     kind[np.argsort(-rigid_fraction)[:3]] = "rigid"
@@ -529,5 +549,17 @@ def modal_analysis(
         # A free plate's rigid-body eigenvalues are zero up to round-off: report them as exactly zero.
         omega[kind == "rigid"] = 0.0
     dominant, vertical_mass = _deflection_content(basis, vectors[basis.offsets["w"]], slab)
-    return PlateModes(slab, theory, method, terms, springs, basis, omega, vectors,
-                      kind.astype(str), dominant, rigid_fraction, vertical_mass / slab.mass)
+    return PlateModes(
+        slab,
+        theory,
+        method,
+        terms,
+        springs,
+        basis,
+        omega,
+        vectors,
+        kind.astype(str),
+        dominant,
+        rigid_fraction,
+        vertical_mass / slab.mass,
+    )

@@ -44,9 +44,7 @@ class SlabModel(_Strict):
     width: Positive = Field(3.15, description="Slab width W across the track, m")
     thickness: Positive = Field(0.5, description="Slab thickness h, m")
     youngs_modulus: Positive = Field(3.6e10, description="Young's modulus E, Pa")
-    poisson_ratio: float = Field(
-        0.2, gt=-1.0, lt=0.5, description="Poisson's ratio ν, dimensionless, −1 < ν < 0.5"
-    )
+    poisson_ratio: float = Field(0.2, gt=-1.0, lt=0.5, description="Poisson's ratio ν, dimensionless, −1 < ν < 0.5")
     density: Positive = Field(2500.0, description="Density ρ, kg/m³")
     shear_factor: float = Field(
         5.0 / 6.0, gt=0.0, le=1.0, description="Mindlin shear correction factor κ, dimensionless, 0 < κ ≤ 1"
@@ -126,9 +124,16 @@ class ModalAnalysisRequest(_Strict):
         json_schema_extra={
             "examples": [
                 {
-                    "slab": {"length": 9.06, "width": 3.15, "thickness": 0.5, "youngs_modulus": 3.6e10,
-                             "poisson_ratio": 0.2, "density": 2500, "shear_factor": 0.8333333333,
-                             "damping_ratio": 0.05},
+                    "slab": {
+                        "length": 9.06,
+                        "width": 3.15,
+                        "thickness": 0.5,
+                        "youngs_modulus": 3.6e10,
+                        "poisson_ratio": 0.2,
+                        "density": 2500,
+                        "shear_factor": 0.8333333333,
+                        "damping_ratio": 0.05,
+                    },
                     "springs": None,
                     "theories": ["mindlin", "kirchhoff"],
                     "method": "coupled",
@@ -168,7 +173,8 @@ class ModalAnalysisRequest(_Strict):
             s = self.slab
             for axis, n, span in (("x", nx, s.length), ("y", ny, s.width)):
                 available = count_roots_below_cutoff(
-                    *timoshenko_parameters(span, s.thickness, s.poisson_ratio, s.shear_factor), limit=MAX_TERMS
+                    *timoshenko_parameters(span, s.thickness, s.poisson_ratio, s.shear_factor),
+                    limit=MAX_TERMS,
                 )
                 if n - 2 > available:
                     raise ValueError(
@@ -204,8 +210,9 @@ class ModeInfo(BaseModel):
     )
     kind: str = Field(..., description="'rigid' (heave, pitch, roll) or 'flexural'")
     vertical_mass_fraction: float = Field(
-        ..., description="Vertical effective mass of the mode over the slab mass (how much a uniform "
-        "vertical excitation drives it; sums to 1 over all modes)"
+        ...,
+        description="Vertical effective mass of the mode over the slab mass (how much a uniform "
+        "vertical excitation drives it; sums to 1 over all modes)",
     )
 
 
@@ -213,7 +220,9 @@ class ModeShapes(BaseModel):
     x: list[float] = Field(..., description="Grid x coordinates, m")
     y: list[float] = Field(..., description="Grid y coordinates, m")
     normalisation: str = Field(..., description="How the shapes are scaled")
-    w: list[list[list[float]]] = Field(..., description="Deflection per mode [mode][iy][ix], m per unit modal coordinate")
+    w: list[list[list[float]]] = Field(
+        ..., description="Deflection per mode [mode][iy][ix], m per unit modal coordinate"
+    )
     psix: list[list[list[float]]] | None = Field(None, description="Rotation ψx per mode (Mindlin), rad")
     psiy: list[list[list[float]]] | None = Field(None, description="Rotation ψy per mode (Mindlin), rad")
 
@@ -225,10 +234,12 @@ class TheoryResult(BaseModel):
     basis_size: int = Field(..., description="Number of Ritz coefficients")
     damping_ratio: float = Field(..., description="Modal damping ratio ζ carried by every mode")
     rigid_frequencies_hz: list[float] = Field(
-        ..., description="Heave, pitch, roll (zero for a free slab; on springs the floating-slab frequencies), Hz"
+        ...,
+        description="Heave, pitch, roll (zero for a free slab; on springs the floating-slab frequencies), Hz",
     )
     floating_slab_frequency_hz: float = Field(
-        ..., description="Heave frequency on the springs (the 'floating slab frequency'); 0 for a free slab, Hz"
+        ...,
+        description="Heave frequency on the springs (the 'floating slab frequency'); 0 for a free slab, Hz",
     )
     elastic_frequencies_hz: list[float] = Field(..., description="First n_modes flexural frequencies, Hz")
     omega: list[float] = Field(..., description="Ω of the elastic modes (paper Eq. 38)")
@@ -253,10 +264,10 @@ class SpringSummary(BaseModel):
 class ModalAnalysisResult(BaseModel):
     results: dict[str, TheoryResult]
     frequency_ratio: list[float] | None = Field(
-        None, description="k_f(N) = f_Mindlin,N / f_Kirchhoff,N of the N-th elastic frequencies (paper Eq. 40)"
+        None,
+        description="k_f(N) = f_Mindlin,N / f_Kirchhoff,N of the N-th elastic frequencies (paper Eq. 40)",
     )
     size_ratios: SizeRatios
     springs: SpringSummary | None = None
     units: dict[str, str]
     solver_version: str
-

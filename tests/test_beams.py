@@ -16,7 +16,13 @@ from solver.beams import (
 from tests.reference.timoshenko_fe import timoshenko_free_free_b
 
 # cos λ cosh λ = 1, published to 15 digits (e.g. Blevins, Formulas for natural frequency and mode shape).
-EULER_ROOTS = [4.730040744862704, 7.853204624095838, 10.995607838001671, 14.137165491257464, 17.278759657399482]
+EULER_ROOTS = [
+    4.730040744862704,
+    7.853204624095838,
+    10.995607838001671,
+    14.137165491257464,
+    17.278759657399482,
+]
 
 
 def _gauss01(n):

@@ -11,8 +11,16 @@ from pydantic import ValidationError
 from solver.schemas import ModalAnalysisRequest
 
 EXAMPLE = {
-    "slab": {"length": 9.06, "width": 3.15, "thickness": 0.5, "youngs_modulus": 3.6e10,
-             "poisson_ratio": 0.2, "density": 2500, "shear_factor": 0.8333333333, "damping_ratio": 0.05},
+    "slab": {
+        "length": 9.06,
+        "width": 3.15,
+        "thickness": 0.5,
+        "youngs_modulus": 3.6e10,
+        "poisson_ratio": 0.2,
+        "density": 2500,
+        "shear_factor": 0.8333333333,
+        "damping_ratio": 0.05,
+    },
     "springs": None,
     "theories": ["mindlin", "kirchhoff"],
     "method": "coupled",
@@ -25,8 +33,9 @@ EXAMPLE = {
 def _cli(payload, tmp_path):
     path = tmp_path / "request.json"
     path.write_text(payload if isinstance(payload, str) else json.dumps(payload))
-    return subprocess.run([sys.executable, "-m", "app.cli", "modal", str(path)],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", "modal", str(path)], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_cli_prints_the_result_contract(tmp_path):
@@ -44,15 +53,21 @@ def test_cli_prints_the_result_contract(tmp_path):
     D = 3.6e10 * 0.5**3 / (12 * (1 - 0.2**2))
     omega = 2 * np.pi * np.array(mindlin["elastic_frequencies_hz"]) * 3.15**2 / np.pi**2 * np.sqrt(2500 * 0.5 / D)
     np.testing.assert_allclose(mindlin["omega"], omega, rtol=1e-12)
-    np.testing.assert_allclose(out["frequency_ratio"],
-                               np.array(mindlin["elastic_frequencies_hz"]) / thin["elastic_frequencies_hz"])
+    np.testing.assert_allclose(
+        out["frequency_ratio"], np.array(mindlin["elastic_frequencies_hz"]) / thin["elastic_frequencies_hz"]
+    )
     assert out["size_ratios"] == pytest.approx({"thickness_ratio": 0.5 / 3.15, "aspect_ratio": 9.06 / 3.15})
 
 
 def test_cli_mode_shapes_and_springs(tmp_path):
     positions = [[x, y] for x in np.arange(0.63, 8.44, 0.65) for y in (0.495, 2.655)]
-    req = dict(EXAMPLE, theories=["mindlin"], n_modes=4, mode_shape_grid={"nx": 9, "ny": 5},
-               springs={"stiffness": 6.9e6, "damping": 7.5e4, "positions": positions})
+    req = dict(
+        EXAMPLE,
+        theories=["mindlin"],
+        n_modes=4,
+        mode_shape_grid={"nx": 9, "ny": 5},
+        springs={"stiffness": 6.9e6, "damping": 7.5e4, "positions": positions},
+    )
     proc = _cli(req, tmp_path)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)

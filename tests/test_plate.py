@@ -174,10 +174,14 @@ def test_decoupled_is_the_papers_single_term_problem():
         for n in range(6):
             if m < 2 and n < 2 and (m, n) != (1, 1):
                 continue  # rigid
-            ix = lambda a, b: integral(bx.X, bx.X, a, b, L)[m]  # noqa: E731
-            iy = lambda a, b: integral(by.X, by.X, a, b, W)[n]  # noqa: E731
-            k = D * (ix(2, 2) * iy(0, 0) + ix(0, 0) * iy(2, 2) + 2 * nu * ix(2, 0) * iy(0, 2)
-                     + 2 * (1 - nu) * ix(1, 1) * iy(1, 1))
+            ix = lambda a, b, m=m: integral(bx.X, bx.X, a, b, L)[m]  # noqa: E731
+            iy = lambda a, b, n=n: integral(by.X, by.X, a, b, W)[n]  # noqa: E731
+            k = D * (
+                ix(2, 2) * iy(0, 0)
+                + ix(0, 0) * iy(2, 2)
+                + 2 * nu * ix(2, 0) * iy(0, 2)
+                + 2 * (1 - nu) * ix(1, 1) * iy(1, 1)
+            )
             rows.append(np.sqrt(k / (slab.density * slab.thickness * ix(0, 0) * iy(0, 0))))
     np.testing.assert_allclose(np.sort(rows)[:20], modes.omega[modes.elastic][:20], rtol=1e-9)
 

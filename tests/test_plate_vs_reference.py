@@ -11,9 +11,20 @@ W = 3.15
 
 
 def _reference(slab, theory, springs=None):
-    return np.asarray(reference_plate_frequencies(
-        slab.length, slab.width, slab.thickness, slab.youngs_modulus, slab.poisson_ratio, slab.density,
-        slab.shear_factor, theory=theory, springs=springs, n_modes=20)["elastic_hz"])
+    return np.asarray(
+        reference_plate_frequencies(
+            slab.length,
+            slab.width,
+            slab.thickness,
+            slab.youngs_modulus,
+            slab.poisson_ratio,
+            slab.density,
+            slab.shear_factor,
+            theory=theory,
+            springs=springs,
+            n_modes=20,
+        )["elastic_hz"]
+    )
 
 
 @pytest.mark.parametrize("theory", ["mindlin", "kirchhoff"])
@@ -27,8 +38,9 @@ def test_reference_slab_first_20_modes_within_half_a_percent(theory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("thickness_ratio", "aspect_ratio"),
-                         [(0.05, 1.0), (0.05, 8.0), (0.1, 4.0), (0.25, 1.0), (0.25, 8.0)])
+@pytest.mark.parametrize(
+    ("thickness_ratio", "aspect_ratio"), [(0.05, 1.0), (0.05, 8.0), (0.1, 4.0), (0.25, 1.0), (0.25, 8.0)]
+)
 def test_mindlin_over_the_range_of_slab_proportions(thickness_ratio, aspect_ratio):
     slab = Slab(length=aspect_ratio * W, width=W, thickness=thickness_ratio * W)
     err = modal_analysis(slab, "mindlin").elastic_frequencies_hz[:20] / _reference(slab, "mindlin") - 1
@@ -41,7 +53,15 @@ def test_slab_on_springs_against_the_reference():
     positions = np.array([(x, y) for x in xs for y in (0.495, 2.655)])
     springs = SpringSupport(6.9e6, 7.5e4, positions)
     modes = modal_analysis(slab, "mindlin", springs=springs)
-    ref = reference_plate_frequencies(9.06, W, 0.5, 3.6e10, 0.2, 2500, theory="mindlin",
-                                      springs=np.column_stack([positions, np.full(len(positions), 6.9e6)]))
+    ref = reference_plate_frequencies(
+        9.06,
+        W,
+        0.5,
+        3.6e10,
+        0.2,
+        2500,
+        theory="mindlin",
+        springs=np.column_stack([positions, np.full(len(positions), 6.9e6)]),
+    )
     np.testing.assert_allclose(modes.rigid_frequencies_hz, ref["rigid_hz"], rtol=1e-4)
     np.testing.assert_allclose(modes.elastic_frequencies_hz[:20], ref["elastic_hz"], rtol=5e-4)
