@@ -21,6 +21,13 @@ lint: install
 test: lint
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
+# Embedded single-machine service: migrate, then the API and one worker (SQLite + filesystem broker in var/).
+HOST ?= 127.0.0.1
+PORT ?= 8000
+WORKERS ?= 1
+run: install
+	$(BIN)/cvfst serve --host $(HOST) --port $(PORT) --workers $(WORKERS)
+
 bench: install
 	$(BIN)/python bench/modal.py
 

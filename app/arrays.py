@@ -47,9 +47,7 @@ def store_array(
     return n_chunks
 
 
-def read_array(
-    session: Session, job_id: str, name: str, start: int = 0, stop: int | None = None
-) -> np.ndarray | None:
+def read_array(session: Session, job_id: str, name: str, start: int = 0, stop: int | None = None) -> np.ndarray | None:
     """Values ``[start, stop)`` of array ``name`` (None if there is no such array)."""
     first = session.execute(
         select(ResultArray.chunk_len, ResultArray.total, ResultArray.dtype)

@@ -66,6 +66,8 @@ def worker_command(concurrency: int) -> list[str]:
 
 def _serve(host: str, port: int, workers: int) -> int:
     """Migrate, start a supervised Celery worker subprocess, then serve the API in this process."""
+    import os
+    import signal
     import subprocess
     import threading
     import time
@@ -78,18 +80,29 @@ def _serve(host: str, port: int, workers: int) -> int:
     settings = get_settings()
     upgrade()
     stopping = threading.Event()
+    lock = threading.Lock()  # orders "start a worker" against "stop": no worker starts after the stop
     current: dict[str, subprocess.Popen] = {}
 
     def supervise() -> None:
         # Keep one worker running: a crashed worker is restarted (the reaper then recovers its job).
-        while not stopping.is_set():
-            proc = subprocess.Popen(worker_command(max(1, workers)))
-            current["worker"] = proc
+        while True:
+            with lock:
+                if stopping.is_set():
+                    return
+                # Own session: a terminal's Ctrl-C or a group SIGTERM must reach only this process, which
+                # then stops the worker cleanly (billiard can deadlock if its pool children are signalled
+                # directly); CVFST_PARENT_PID lets the worker stop by itself if this process dies.
+                proc = subprocess.Popen(
+                    worker_command(max(1, workers)),
+                    start_new_session=True,
+                    env={**os.environ, "CVFST_PARENT_PID": str(os.getpid())},
+                )
+                current["worker"] = proc
             while proc.poll() is None and not stopping.is_set():
                 time.sleep(0.5)
-            if not stopping.is_set():
-                print(f"cvfst: worker exited with {proc.returncode}; restarting", file=sys.stderr, flush=True)
-                time.sleep(1.0)
+            if stopping.wait(1.0):
+                return
+            print(f"cvfst: worker exited with {proc.returncode}; restarting", file=sys.stderr, flush=True)
 
     threading.Thread(target=supervise, name="worker-supervisor", daemon=True).start()
     print(
@@ -97,15 +110,19 @@ def _serve(host: str, port: int, workers: int) -> int:
         f"{settings.resolved_database_url}; broker {settings.resolved_broker_url})",
         flush=True,
     )
+    # uvicorn re-raises SIGTERM once it has shut down; turn that into SystemExit so that the worker is
+    # stopped below instead of being orphaned.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         uvicorn.run("app.main:app", host=host, port=port, log_level="warning")
     finally:
-        stopping.set()
-        proc = current.get("worker")
+        with lock:
+            stopping.set()
+            proc = current.get("worker")
         if proc is not None and proc.poll() is None:
-            proc.terminate()
+            proc.terminate()  # warm shutdown: the running job finishes or is recovered by the reaper
             try:
-                proc.wait(timeout=20)
+                proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 proc.kill()
     return 0

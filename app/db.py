@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from functools import lru_cache
 
 from sqlalchemy import Engine, create_engine, event
@@ -15,6 +14,7 @@ def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DB-API conne
     # WAL lets the API read while a worker writes; busy_timeout turns lock contention into waiting.
     cur = dbapi_conn.cursor()
     cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute("PRAGMA synchronous=NORMAL")  # durable at checkpoints; the WAL default, without an fsync per commit
     cur.execute("PRAGMA busy_timeout=30000")
     cur.execute("PRAGMA foreign_keys=ON")
     cur.close()
@@ -41,12 +41,6 @@ def _factory(url: str) -> sessionmaker[Session]:
 
 def session_factory() -> sessionmaker[Session]:
     return _factory(get_settings().resolved_database_url)
-
-
-def get_session() -> Iterator[Session]:
-    """FastAPI dependency: one session per request, closed afterwards."""
-    with session_factory()() as session:
-        yield session
 
 
 def dispose_all() -> None:

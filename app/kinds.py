@@ -19,8 +19,10 @@ def collection(kind: str) -> str:
 
 
 def public_scenarios() -> dict[str, Scenario]:
+    """The kinds this service accepts (and its workers run)."""
+    kinds = {k: s for k, s in SCENARIOS.items() if not k.startswith("_")}
     if get_settings().test_scenarios:
-        from . import testing
+        from .testing import TEST_SCENARIOS
 
-        testing.register()
-    return {k: s for k, s in SCENARIOS.items() if not k.startswith("_") or get_settings().test_scenarios}
+        kinds.update(TEST_SCENARIOS)
+    return kinds

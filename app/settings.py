@@ -38,6 +38,7 @@ class Settings(BaseSettings):
     progress_seconds: float = Field(0.5, description="Minimum interval between progress writes, s")
     worker_seen_seconds: float = Field(60.0, description="/health wants a worker heartbeat this recent, s")
 
+    migrate_on_start: bool = Field(True, description="Apply Alembic migrations when the API starts")
     test_scenarios: bool = Field(False, description="Register test-only scenario kinds (tests only)")
 
     @field_validator("var_dir")
@@ -61,7 +62,7 @@ class Settings(BaseSettings):
                 "data_folder_in": folder,
                 "data_folder_out": folder,
                 "control_folder": str(self.var_dir / "broker-control"),
-                "polling_interval": 0.2,
+                "polling_interval": 0.1,
             }
         # Redis: a message unacked for longer than this is redelivered; keep it above the hard limit.
         return {"visibility_timeout": int(self.time_limit + 300)}

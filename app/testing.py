@@ -1,7 +1,8 @@
 """Test-only scenario ``_sleep``: a job that takes as long as asked, reports progress and can fail.
 
-Registered only when ``CVFST_TEST_SCENARIOS=1`` (see :mod:`app.kinds`), so that fault tests can kill
-a worker mid-job; it is never part of the public API otherwise.
+Added to the service's kinds only when ``CVFST_TEST_SCENARIOS=1`` (see :mod:`app.kinds`), so that fault
+tests can kill a worker mid-job; it is never part of the public API otherwise, and the solver's
+``SCENARIOS`` is left untouched.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from solver.scenarios import SCENARIOS, Progress, Scenario
+from solver.scenarios import Progress, Scenario
 
 
 class SleepRequest(BaseModel):
@@ -20,6 +21,7 @@ class SleepRequest(BaseModel):
     seconds: float = Field(1.0, ge=0, le=600, description="Total run time, s")
     steps: int = Field(10, ge=1, le=10000, description="Progress calls during the run")
     fail: bool = Field(False, description="Raise at the end instead of returning")
+    nan_result: bool = Field(False, description="Return a NaN (not storable as JSON)")
     tag: str = Field("", max_length=100, description="Free text, to make otherwise equal requests differ")
 
 
@@ -30,12 +32,14 @@ def run_sleep(request: SleepRequest, progress: Progress) -> dict[str, Any]:
     if request.fail:
         raise ValueError("asked to fail")
     progress(1.0, "done")
-    return {"slept_seconds": request.seconds, "steps": request.steps, "tag": request.tag}
+    out: dict[str, Any] = {"slept_seconds": request.seconds, "steps": request.steps, "tag": request.tag}
+    if request.nan_result:
+        out["value"] = float("nan")
+    return out
 
 
 def estimate_sleep(request: SleepRequest) -> dict[str, float]:
     return {"seconds": request.seconds}
 
 
-def register() -> None:
-    SCENARIOS.setdefault("_sleep", Scenario("_sleep", SleepRequest, run_sleep, estimate_sleep))
+TEST_SCENARIOS: dict[str, Scenario] = {"_sleep": Scenario("_sleep", SleepRequest, run_sleep, estimate_sleep)}

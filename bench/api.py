@@ -55,7 +55,7 @@ def free_port() -> int:
 
 def start_service(tmp: Path) -> tuple[subprocess.Popen, str]:
     port = free_port()
-    env = {**os.environ, "CVFST_VAR_DIR": str(tmp / "var"), "PYTHONUNBUFFERED": "1"}
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cvfst = str(Path(sys.executable).with_name("cvfst"))
     log = open(tmp / "serve.log", "wb")  # noqa: SIM115 - lives as long as the service
     proc = subprocess.Popen(
@@ -74,7 +74,7 @@ def start_service(tmp: Path) -> tuple[subprocess.Popen, str]:
         except httpx.HTTPError:
             pass
         time.sleep(0.3)
-    os.killpg(proc.pid, signal.SIGTERM)
+    proc.send_signal(signal.SIGTERM)
     raise SystemExit(f"service did not become healthy; see {tmp / 'serve.log'}")
 
 
@@ -139,11 +139,16 @@ def main() -> None:
 
     print(f"machine: {machine()}")
     tmp = Path(tempfile.mkdtemp(prefix="cvfst-bench-"))
+    os.environ.setdefault("CVFST_VAR_DIR", str(tmp / "var"))  # a fresh embedded setup unless told otherwise
     proc = None
     url = args.url
     if url is None:
         proc, url = start_service(tmp)
-        print(f"service: cvfst serve --workers 2 at {url} (embedded default, {tmp / 'var'})")
+        from app.settings import get_settings
+
+        s = get_settings()
+        print(f"service: cvfst serve --workers 2 at {url}; database {s.resolved_database_url.split('@')[-1]}, "
+              f"broker {s.resolved_broker_url.split('@')[-1]}")  # fmt: skip
     try:
         base = baseline_seconds()
         print(f"baseline: reference-slab modal analysis in-process        {base * 1e3:8.1f} ms")
@@ -169,7 +174,7 @@ def main() -> None:
 
     finally:
         if proc is not None:
-            os.killpg(proc.pid, signal.SIGTERM)
+            proc.send_signal(signal.SIGTERM)  # cvfst serve stops its worker itself
             try:
                 proc.wait(timeout=30)
             except subprocess.TimeoutExpired:

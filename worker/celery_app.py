@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from celery import Celery
 
-from app.settings import get_settings
+from app.settings import Settings, get_settings
 
 TASK_NAME = "cvfst.run_job"
 
 
-def make_celery() -> Celery:
-    s = get_settings()
+def make_celery(s: Settings) -> Celery:
     s.ensure_dirs()
     celery = Celery("cvfst", broker=s.resolved_broker_url, include=["worker.tasks"])
     celery.conf.update(
@@ -37,4 +38,15 @@ def make_celery() -> Celery:
     return celery
 
 
-app = make_celery()
+@lru_cache(maxsize=4)
+def _client(broker_url: str, var_dir: str) -> Celery:
+    return make_celery(get_settings())
+
+
+def client() -> Celery:
+    """The Celery app for sending, for the current settings (tests switch settings in one process)."""
+    s = get_settings()
+    return _client(s.resolved_broker_url, str(s.var_dir))
+
+
+app = make_celery(get_settings())  # what `celery -A worker.celery_app worker` runs

@@ -9,7 +9,7 @@ from __future__ import annotations
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import and_, or_, select, update
+from sqlalchemy import and_, false, func, or_, select, update
 from sqlalchemy.orm import Session
 
 from app.models import Job, Result, WorkerHeartbeat, as_utc, utcnow
@@ -139,12 +139,21 @@ def reap_stale(session: Session, stale_seconds: float) -> list[str]:
     return requeued
 
 
-def unsent_queued(session: Session, requeue_seconds: float, grace_seconds: float = 5.0) -> list[str]:
-    """Queued jobs never sent (broker down at submit) or sent long ago and still unclaimed (message
-    lost, e.g. a broker restart without persistence).  Marks them as sent now and returns their ids."""
+def queued_count(session: Session) -> int:
+    return session.scalar(select(func.count()).select_from(Job).where(Job.status == "queued")) or 0
+
+
+def unsent_queued(
+    session: Session, requeue_seconds: float, grace_seconds: float = 5.0, include_old: bool = True
+) -> list[str]:
+    """Queued jobs never sent (broker down at submit) or, with ``include_old``, sent long ago and still
+    unclaimed (message lost, e.g. a broker restart without persistence).  Marks them as sent now and
+    returns their ids."""
     now = utcnow()
     never = and_(Job.enqueued_at.is_(None), Job.created_at < now - timedelta(seconds=grace_seconds))
     old = Job.enqueued_at < now - timedelta(seconds=requeue_seconds)
+    if not include_old:
+        old = false()
     ids = session.scalars(
         select(Job.id).where(Job.status == "queued", or_(never, old)).order_by(Job.created_at).limit(500)
     ).all()
@@ -157,6 +166,11 @@ def unsent_queued(session: Session, requeue_seconds: float, grace_seconds: float
         if res.rowcount == 1:
             sent.append(job_id)
     return sent
+
+
+def mark_unsent(session: Session, job_id: str) -> None:
+    session.execute(update(Job).where(Job.id == job_id, Job.status == "queued").values(enqueued_at=None))
+    session.commit()
 
 
 def worker_seen(session: Session, name: str) -> None:

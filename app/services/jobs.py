@@ -120,7 +120,9 @@ def submit(
         estimate = public_scenarios()[kind].estimate(request)
         seconds = float(estimate["seconds"])
     except Exception as exc:
-        raise InvalidRequest([{"loc": ["body"], "msg": f"cannot estimate cost: {exc}", "type": "value_error"}])
+        raise InvalidRequest(
+            [{"loc": ["body"], "msg": f"cannot estimate cost: {exc}", "type": "value_error"}]
+        ) from None
     if seconds > settings.max_job_seconds:
         raise TooCostly(
             f"estimated run time {seconds:.3g} s exceeds the limit of {settings.max_job_seconds:g} s "
@@ -137,6 +139,7 @@ def submit(
         estimate_seconds=seconds,
         max_attempts=settings.max_attempts,
         progress_message="queued",
+        enqueued_at=utcnow(),  # optimistic: reset to NULL below if the broker cannot take it
     )
     session.add(job)
     try:
@@ -152,24 +155,28 @@ def submit(
     return Submitted(job, created=True)
 
 
-def enqueue(session: Session, job: Job) -> None:
-    """Send the job id to the broker.  A broker outage leaves the job queued for the reaper to send."""
-    from worker.celery_app import TASK_NAME
-    from worker.celery_app import app as celery
+def send(job_id: str) -> None:
+    """Put the job id on the broker (raises if the broker is unreachable)."""
+    from worker.celery_app import TASK_NAME, client
 
+    celery = client()
+    celery.send_task(
+        TASK_NAME,
+        args=[job_id],
+        queue=celery.conf.task_default_queue,
+        retry=True,
+        retry_policy={"max_retries": 2, "interval_start": 0.1, "interval_step": 0.2, "interval_max": 0.5},
+    )
+
+
+def enqueue(session: Session, job: Job) -> None:
+    """Send the job to the broker.  A broker outage leaves the job queued for the reaper to send."""
     try:
-        celery.send_task(
-            TASK_NAME,
-            args=[job.id],
-            queue=celery.conf.task_default_queue,
-            retry=True,
-            retry_policy={"max_retries": 2, "interval_start": 0.1, "interval_step": 0.2, "interval_max": 0.5},
-        )
+        send(job.id)
     except Exception as exc:
         log.warning("could not enqueue job %s (the reaper will retry): %r", job.id, exc)
-        return
-    session.execute(update(Job).where(Job.id == job.id).values(enqueued_at=utcnow()))
-    session.commit()
+        session.execute(update(Job).where(Job.id == job.id, Job.status == "queued").values(enqueued_at=None))
+        session.commit()
 
 
 def get(session: Session, job_id: str, owner: str | None, auth: bool) -> Job | None:

@@ -34,11 +34,12 @@ reports ``f_ts`` and each mode's rotary kinetic-energy fraction so that callers 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .timoshenko_fe import gauss_legendre, orthonormal_legendre, shift_invert_eigh
+from .timoshenko_fe import gauss_legendre, orthonormal_legendre, shift_invert_eigh, single_threaded_blas
 
 #: Parity classes ``(x-parity, y-parity)`` of ``w``: 0 = even, 1 = odd about the centre.
 PARITY_CLASSES = ((0, 0), (1, 0), (0, 1), (1, 1))
@@ -54,6 +55,9 @@ _MINDLIN_STRAINS = (
 _MINDLIN_VELOCITIES = ((("w", 0, 0, 1.0),), (("psi_x", 0, 0, 1.0),), (("psi_y", 0, 0, 1.0),))
 _KIRCHHOFF_STRAINS = ((("w", 2, 0, 1.0),), (("w", 0, 2, 1.0),), (("w", 1, 1, 2.0),))
 _KIRCHHOFF_VELOCITIES = ((("w", 0, 0, 1.0),),)
+
+#: Cap of :func:`default_degrees` (a Mindlin class then has ~5000 dofs).
+MAX_DEFAULT_DEGREE = 80
 
 #: Largest number of ``B`` entries built at once (memory guard for unsplit problems).
 _MAX_BLOCK_ENTRIES = 6_000_000
@@ -114,19 +118,27 @@ class _Axis:
     weights: np.ndarray
 
 
-def default_degrees(length: float, width: float, thickness: float, theory: str) -> tuple[int, int]:
-    """Polynomial degrees ``(px, py)`` converging the first 20 elastic frequencies to ~1e-6.
+def default_degrees(length: float, width: float, thickness: float, theory: str, n_modes: int = 20) -> tuple[int, int]:
+    """Polynomial degrees ``(px, py)`` that converge the first ``n_modes`` elastic frequencies.
 
-    The first 20 modes of an FFFF plate of aspect ratio ``L / W`` carry about ``5 sqrt(L / W)``
-    half-waves along ``x`` and ``5 sqrt(W / L)`` along ``y``; each half-wave needs about 1.6 degrees
-    plus a fixed margin.  Mindlin plates add the free-edge boundary layer (width ~0.3 h), resolved by a
-    margin growing with ``h`` over the half-side.
+    By Weyl's law the first ``n`` modes of a plate of aspect ratio ``L / W`` carry up to about
+    ``sqrt(4 n L / (pi W))`` half-waves along ``x`` (5 for n = 20 on a square) and
+    ``sqrt(4 n W / (pi L))`` along ``y``; each half-wave takes about 1.6 degrees, plus a margin of 18.
+    A Mindlin plate must also resolve the free-edge boundary layer, of width about ``0.3 h``, i.e.
+    ``delta = 0.6 h / side`` in the reference coordinate: Legendre polynomials (whose resolution at
+    the ends grows like ``p**2``) need about ``3.6 / sqrt(delta) + 2`` degrees.  Degrees are capped
+    at :data:`MAX_DEFAULT_DEGREE`, reached by Mindlin plates with ``h / side < 0.0036``.
+
+    Measured for the first 20 elastic modes against degrees + 12: 5e-9 ... 8e-9 (Kirchhoff) and
+    1e-10 ... 2.3e-9 (Mindlin) for L / W = 1 ... 8 and h / W = 0.01 ... 0.32.
 
     Parameters
     ----------
     length, width, thickness : float
         ``L``, ``W``, ``h`` (m).
     theory : {"mindlin", "kirchhoff"}
+    n_modes : int
+        Number of elastic modes to converge.
 
     Returns
     -------
@@ -135,11 +147,12 @@ def default_degrees(length: float, width: float, thickness: float, theory: str) 
     _check_theory(theory)
     degrees = []
     for side, other in ((length, width), (width, length)):
-        half_waves = 5.0 * math.sqrt(side / other)
+        half_waves = math.sqrt(4.0 * max(n_modes, 20) * side / (math.pi * other))
         degree = 1.6 * half_waves + 18.0
         if theory == "mindlin":
-            degree += 60.0 * thickness / side
-        degrees.append(int(math.ceil(degree)))
+            layer = 0.6 * thickness / side
+            degree = max(degree, 3.6 / math.sqrt(layer) + 2.0)
+        degrees.append(min(int(math.ceil(degree)), MAX_DEFAULT_DEGREE))
     return degrees[0], degrees[1]
 
 
@@ -179,9 +192,7 @@ def _field_indices(
     return indices
 
 
-def _b_matrix(
-    components: tuple, indices: dict, ax: _Axis, ay: _Axis, x_nodes: np.ndarray
-) -> np.ndarray:
+def _b_matrix(components: tuple, indices: dict, ax: _Axis, ay: _Axis, x_nodes: np.ndarray) -> np.ndarray:
     """Generalized strains (or velocities) of every dof at the grid points ``x_nodes x all y``.
 
     Returns
@@ -202,9 +213,7 @@ def _b_matrix(
     return b
 
 
-def _quadrature_form(
-    components: tuple, material: np.ndarray, indices: dict, ax: _Axis, ay: _Axis
-) -> np.ndarray:
+def _quadrature_form(components: tuple, material: np.ndarray, indices: dict, ax: _Axis, ay: _Axis) -> np.ndarray:
     """``sum_q w_q B_q^T C B_q`` over the Gauss grid, accumulated over blocks of x-nodes.
 
     ``C = L L^T`` (Cholesky) turns every block into one product ``S^T S`` with ``S = L^T B sqrt(w)``.
@@ -242,7 +251,7 @@ def _material_matrices(plate: PlateProperties, theory: str) -> tuple[np.ndarray,
     return material, np.diag([rho_h, rotary, rotary])
 
 
-def _spring_stiffness(plate: PlateProperties, springs: np.ndarray, indices: dict, px: int, py: int):
+def _spring_stiffness(plate: PlateProperties, springs: np.ndarray, indices: dict, px: int, py: int) -> np.ndarray:
     """``sum_b k_b N_b^T N_b`` over the springs, ``N_b`` the w-dof values at ``(x_b, y_b)``."""
     n_dofs = sum(i.size for i, _ in indices.values())
     i, j = indices["w"]
@@ -271,6 +280,28 @@ def _is_doubly_symmetric(plate: PlateProperties, springs: np.ndarray) -> bool:
     return contains(mirror_x) and contains(mirror_y)
 
 
+def _shift(plate: PlateProperties, springs: np.ndarray | None) -> float:
+    """Eigenvalue shift (rad^2/s^2) near the bottom of the wanted spectrum.
+
+    The first free-free beam frequency along ``L``, or the rigid heave on the springs if lower.
+    """
+    rho_h = plate.density * plate.thickness
+    shift = (4.73 / plate.length) ** 4 * plate.flexural_rigidity / rho_h
+    if springs is not None and springs.size and springs[:, 2].sum() > 0:
+        shift = min(shift, springs[:, 2].sum() / (rho_h * plate.length * plate.width))
+    return shift
+
+
+def _check_springs(plate: PlateProperties, springs: np.ndarray) -> None:
+    """Raise ``ValueError`` for springs off the plate or with negative stiffness."""
+    x, y, k = springs.T
+    off = (x < 0) | (x > plate.length) | (y < 0) | (y > plate.width)
+    if np.any(off):
+        raise ValueError(f"springs off the plate at (x, y) = {springs[off, :2].tolist()} m")
+    if np.any(k < 0):
+        raise ValueError(f"negative spring stiffness {k[k < 0].tolist()} N/m")
+
+
 def _solve_class(
     plate: PlateProperties,
     theory: str,
@@ -295,8 +326,7 @@ def _solve_class(
     mass = _quadrature_form(velocities, densities, indices, ax, ay)
     if springs is not None and springs.size:
         stiffness += _spring_stiffness(plate, springs, indices, px, py)
-    rigidity_per_mass = plate.flexural_rigidity / (plate.density * plate.thickness)
-    shift = (4.73 / plate.length) ** 4 * rigidity_per_mass
+    shift = _shift(plate, springs)
     eigenvalues, vectors = shift_invert_eigh(stiffness, mass, shift, n_lowest=n_wanted)
     n_w = indices["w"][0].size
     kinetic = np.einsum("in,ij,jn->n", vectors, mass, vectors)
@@ -344,34 +374,48 @@ def reference_plate_frequencies(
     Returns
     -------
     dict
-        ``"rigid_hz"``: ndarray (3,), the three lowest frequencies (Hz) - heave, pitch, roll, zero
-        (|f| < 1e-3 Hz, signed) for a free plate; ``"elastic_hz"``: ndarray (n_modes,), the next ones,
-        ascending (Hz); ``"elastic_parity"``: ndarray (n_modes, 2) of ints, parity of ``w`` in x and y
-        (0 even, 1 odd; -1 when solved unsplit); ``"rotary_fraction"``: ndarray (n_modes,), rotary
-        kinetic-energy fraction (zeros for Kirchhoff); ``"thickness_shear_cutoff_hz"``: float;
+        ``"rigid_hz"``: ndarray (3,), the three lowest frequencies (Hz).  For a free plate the rigid
+        heave, pitch and roll, numerically zero (signed, ``|f|`` below 1e-5 of the first elastic
+        frequency); on springs the three lowest (spring-borne rigid-body) modes.
+        ``"elastic_hz"``: ndarray (n_modes,), the next ones, ascending (Hz).
+        ``"elastic_parity"``: int ndarray (n_modes, 2), parity of ``w`` about the centre in x and y
+        (0 even, 1 odd; -1 when solved unsplit).
+        ``"rotary_fraction"``: ndarray (n_modes,), rotary kinetic-energy fraction (zeros for Kirchhoff).
+        ``"thickness_shear_cutoff_hz"``: float (Hz).
         ``"px"``, ``"py"``: degrees used; ``"theory"``: str.
+
+    Warns
+    -----
+    RuntimeWarning
+        Mindlin only: a returned mode lies above ``thickness_shear_cutoff_hz`` or has a rotary
+        fraction >= 0.5 (a possible thickness-shear mode; none is excluded).  The first 20 modes of
+        slabs stay far below (f_20 / f_ts = 0.18 for the reference slab, 0.82 for a square plate with
+        h / W = 0.25).
     """
     _check_theory(theory)
-    plate = PlateProperties(
-        length, width, thickness, youngs_modulus, poisson_ratio, density, shear_factor
-    )
-    auto_x, auto_y = default_degrees(length, width, thickness, theory)
+    plate = PlateProperties(length, width, thickness, youngs_modulus, poisson_ratio, density, shear_factor)
+    auto_x, auto_y = default_degrees(length, width, thickness, theory, n_modes)
     degrees = (auto_x if px is None else px, auto_y if py is None else py)
     spring_array = None if springs is None else np.asarray(springs, dtype=float).reshape(-1, 3)
+    if spring_array is not None:
+        _check_springs(plate, spring_array)
     split = spring_array is None or _is_doubly_symmetric(plate, spring_array)
     classes = PARITY_CLASSES if split else (None,)
     values, fractions, parities = [], [], []
-    for parity in classes:
-        eig, frac = _solve_class(plate, theory, degrees, parity, spring_array, n_modes + 3)
-        values.append(eig)
-        fractions.append(frac)
-        parities.append(np.tile(parity if parity is not None else (-1, -1), (eig.size, 1)))
+    with single_threaded_blas():
+        for parity in classes:
+            eig, frac = _solve_class(plate, theory, degrees, parity, spring_array, n_modes + 3)
+            values.append(eig)
+            fractions.append(frac)
+            parities.append(np.tile(parity if parity is not None else (-1, -1), (eig.size, 1)))
     eigenvalues, fraction = np.concatenate(values), np.concatenate(fractions)
     parity_all = np.concatenate(parities)
+    if eigenvalues.size < 3 + n_modes:
+        raise ValueError(f"degrees {degrees} give only {eigenvalues.size - 3} elastic modes, {n_modes} asked")
     order = np.argsort(eigenvalues)
     hz = np.sign(eigenvalues[order]) * np.sqrt(np.abs(eigenvalues[order])) / (2.0 * math.pi)
     elastic = slice(3, 3 + n_modes)
-    return {
+    result = {
         "rigid_hz": hz[:3],
         "elastic_hz": hz[elastic],
         "elastic_parity": parity_all[order][elastic],
@@ -381,3 +425,19 @@ def reference_plate_frequencies(
         "py": degrees[1],
         "theory": theory,
     }
+    if theory == "mindlin":
+        _warn_if_thickness_shear(result)
+    return result
+
+
+def _warn_if_thickness_shear(result: dict) -> None:
+    """Warn when returned Mindlin modes reach the thickness-shear range (nothing is excluded)."""
+    suspect = (result["elastic_hz"] >= result["thickness_shear_cutoff_hz"]) | (result["rotary_fraction"] >= 0.5)
+    if np.any(suspect):
+        warnings.warn(
+            f"{np.count_nonzero(suspect)} of the returned Mindlin modes lie above the thickness-shear "
+            f"cut-off {result['thickness_shear_cutoff_hz']:.4g} Hz or are rotation dominated; they may "
+            "belong to the thickness-shear family",
+            RuntimeWarning,
+            stacklevel=3,
+        )

@@ -31,12 +31,22 @@ A Timoshenko beam has a second (thickness-shear) spectrum above the cut-off ``b_
 ``r**2 = h**2 / (12 l**2)`` and ``s**2 = r**2 * 2 (1 + nu) / kappa``.  Every FE mode is classified by
 its rotary kinetic energy fraction ``T_psi / (T_w + T_psi)``: flexural (first-spectrum) modes move
 mostly in deflection, thickness-shear modes mostly in rotation.  Modes with ``b < b_c`` are always
-flexural (the second spectrum starts at ``b_c``); above ``b_c`` the fraction must be below
-``ROTARY_FRACTION_SPLIT``.
+flexural (the second spectrum starts at ``b_c``, and the FE finds no rotation-dominated mode
+below it); above ``b_c`` a flexural mode must have a fraction below ``ROTARY_FRACTION_SPLIT``.
+Above ``b_c`` free-free modes mix both wave families (fractions cluster around 0.5 for h / l = 0.2),
+so the split there is a convention: :func:`timoshenko_free_free_b` refuses such roots unless asked.
+For nu = 0.2, kappa = 5/6 the first 6 roots lie below ``b_c`` for h / l <= 0.2 (b_6 = 169.46 <
+b_c = 176.78 at h / l = 0.2).
+
+The Euler-Bernoulli reference (:func:`euler_free_free_lambda`) is a separate ``w``-only Ritz model.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +116,47 @@ def orthonormal_legendre(xi: np.ndarray, degree: int, n_derivatives: int = 1) ->
             previous = table[k, :, n - 1] if n >= 1 else 0.0
             table[k, :, n + 1] = previous + (2 * n + 1) * table[k - 1, :, n]
     return table * np.sqrt(np.arange(degree + 1) + 0.5)
+
+
+def _openblas_thread_controls() -> list[tuple]:
+    """``(get, set)`` thread-count functions of every OpenBLAS loaded in this process (Linux)."""
+    if not os.path.exists("/proc/self/maps"):
+        return []
+    with open("/proc/self/maps") as maps:
+        paths = {line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1].lower()}
+    controls = []
+    for path in sorted(paths):
+        lib = ctypes.CDLL(path)
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    controls.append((get, put))
+                    break
+            else:
+                continue
+            break
+    return controls
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run OpenBLAS single-threaded inside the block, restoring the thread counts afterwards.
+
+    Multi-threaded OpenBLAS eigensolvers of a few thousand dofs slow down 5-10x when the cores are
+    shared with other processes (spinning threads); one thread is robust and hardly slower here.
+    A no-op where no OpenBLAS is loaded or ``/proc/self/maps`` does not exist.
+    """
+    controls = _openblas_thread_controls()
+    saved = [get() for get, _ in controls]
+    for _, put in controls:
+        put(1)
+    try:
+        yield
+    finally:
+        for (_, put), count in zip(controls, saved, strict=True):
+            put(count)
 
 
 def shift_invert_eigh(
@@ -240,6 +291,7 @@ def timoshenko_free_free_b(
     shear_factor: float,
     n_roots: int,
     degree: int = DEFAULT_DEGREE,
+    allow_above_cutoff: bool = False,
 ) -> np.ndarray:
     """First elastic first-spectrum frequency parameters of a free-free Timoshenko beam.
 
@@ -255,18 +307,28 @@ def timoshenko_free_free_b(
         Number of roots wanted (the two rigid modes are skipped).
     degree : int
         Polynomial degree of ``w`` and ``psi``.
+    allow_above_cutoff : bool
+        Above the cut-off ``b_c`` (:func:`timoshenko_cutoff_b`) the split of free-free modes into two
+        spectra is a convention (here the rotary-energy criterion, where fractions come out close to
+        0.5); by default asking for such a root raises ``ValueError``.
 
     Returns
     -------
     ndarray, shape (n_roots,)
-        ``b`` with ``b**2 = rho A l**4 omega**2 / (E I)``, ascending.  Roots above the cut-off
-        ``b_c`` (see :func:`timoshenko_cutoff_b`) are included when they are flexural.
+        ``b`` with ``b**2 = rho A l**4 omega**2 / (E I)``, ascending.
     """
     modes = timoshenko_free_free_modes(h_over_l, poisson_ratio, shear_factor, degree)
     roots = modes.b[modes.flexural]
     if roots.size < n_roots:
         raise ValueError(f"degree {degree} resolves only {roots.size} flexural roots, {n_roots} asked")
-    return roots[:n_roots]
+    roots = roots[:n_roots]
+    if not allow_above_cutoff and roots[-1] >= modes.cutoff_b:
+        below = int(np.sum(roots < modes.cutoff_b))
+        raise ValueError(
+            f"only {below} roots lie below the cut-off b_c = {modes.cutoff_b:.6g} for h/l = {h_over_l}; "
+            f"{n_roots} asked (pass allow_above_cutoff=True to accept the energy classification)"
+        )
+    return roots
 
 
 def euler_free_free_lambda(n_roots: int, degree: int = DEFAULT_DEGREE) -> np.ndarray:
@@ -291,9 +353,7 @@ def euler_free_free_lambda(n_roots: int, degree: int = DEFAULT_DEGREE) -> np.nda
     table = orthonormal_legendre(xi, degree, 2)
     curvature = np.sqrt(0.5 * weight)[:, None] * 4.0 * table[2]
     value = np.sqrt(0.5 * weight)[:, None] * table[0]
-    eigenvalues, _ = shift_invert_eigh(
-        curvature.T @ curvature, value.T @ value, shift=500.0, n_lowest=n_roots + 2
-    )
+    eigenvalues, _ = shift_invert_eigh(curvature.T @ curvature, value.T @ value, shift=500.0, n_lowest=n_roots + 2)
     if eigenvalues.size < n_roots + 2:
         raise ValueError(f"degree {degree} gives only {eigenvalues.size - 2} elastic roots")
     return eigenvalues[2 : n_roots + 2] ** 0.25

@@ -1,0 +1,34 @@
+# CVFST service image: the same image runs the API (default command) and the worker (compose overrides).
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    OMP_NUM_THREADS=1 \
+    OPENBLAS_NUM_THREADS=1 \
+    MKL_NUM_THREADS=1
+
+WORKDIR /app
+
+# Dependencies first, so that a code change does not re-install them.
+COPY pyproject.toml README.md ./
+RUN mkdir -p solver app worker && touch solver/__init__.py app/__init__.py worker/__init__.py \
+    && pip install . && pip uninstall -y cvfst
+
+COPY solver ./solver
+COPY app ./app
+COPY worker ./worker
+COPY migrations ./migrations
+COPY alembic.ini ./
+# Editable, so that app.migrate finds alembic.ini and migrations/ next to the code in /app.
+RUN pip install --no-deps -e . \
+    && useradd --create-home --uid 10001 cvfst \
+    && mkdir -p /app/var && chown cvfst /app/var
+USER cvfst
+
+EXPOSE 8000
+HEALTHCHECK --interval=15s --timeout=5s --start-period=20s --retries=3 \
+    CMD python -c "import urllib.request,sys; urllib.request.urlopen('http://127.0.0.1:8000/openapi.json', timeout=4)" || exit 1
+
+# The API applies the Alembic migrations on start (CVFST_MIGRATE_ON_START, default true).
+CMD ["uvicorn", "app.main:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "2", "--proxy-headers"]

@@ -1,0 +1,74 @@
+"""FastAPI dependencies: settings, database session, API key → owner, and "a job this key may see"."""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Path, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.orm import Session
+
+from .db import session_factory
+from .models import Job
+from .services import jobs as job_service
+from .settings import Settings, get_settings
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+def get_session() -> Iterator[Session]:
+    with session_factory()() as session:
+        yield session
+
+
+SessionDep = Annotated[Session, Depends(get_session)]
+
+_bearer = HTTPBearer(auto_error=False, description="One of the keys in CVFST_API_KEYS (when set)")
+
+
+@dataclass(frozen=True)
+class Caller:
+    owner: str | None  # hash of the API key; None when authentication is off
+    auth: bool
+
+
+def owner_of(key: str) -> str:
+    return hashlib.sha256(key.encode()).hexdigest()[:32]
+
+
+def get_caller(
+    settings: SettingsDep, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> Caller:
+    keys = settings.api_key_list
+    if not keys:
+        return Caller(owner=None, auth=False)
+    given = credentials.credentials if credentials is not None else ""
+    # Compare against every key in constant time, so timing does not reveal a key prefix.
+    match = [k for k in keys if hmac.compare_digest(k.encode(), given.encode())]
+    if not given or not match:
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            "missing or invalid API key (Authorization: Bearer <key>)",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+    return Caller(owner=owner_of(match[0]), auth=True)
+
+
+CallerDep = Annotated[Caller, Depends(get_caller)]
+
+
+def visible_job(
+    job_id: Annotated[str, Path(description="Job id", max_length=64)], session: SessionDep, caller: CallerDep
+) -> Job:
+    """The job if it exists and the caller may see it; otherwise 404 (another key's job looks absent)."""
+    job = job_service.get(session, job_id, caller.owner, caller.auth)
+    if job is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no job {job_id}")
+    return job
+
+
+VisibleJobDep = Annotated[Job, Depends(visible_job)]

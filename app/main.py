@@ -1,0 +1,142 @@
+"""The FastAPI application: routers, body-size limit, error shapes, OpenAPI with the request models.
+
+Run with ``cvfst serve`` (embedded) or ``uvicorn app.main:app`` (production; see docker-compose.yml).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
+from fastapi.responses import JSONResponse
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .kinds import public_scenarios
+from .routers import jobs, ops, scenarios
+from .settings import get_settings
+
+log = logging.getLogger("cvfst.api")
+
+
+class BodyLimit:
+    """Answer 413 to a body over ``max_bytes``, whether or not it declares its Content-Length."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int):
+        self.app, self.max_bytes = app, max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] in ("GET", "HEAD", "DELETE", "OPTIONS"):
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope["headers"]).get(b"content-length")
+        if declared is not None and declared.isdigit() and int(declared) > self.max_bytes:
+            await self._too_large(send)
+            return
+        chunks, size = [], 0
+        while True:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return
+            chunks.append(message.get("body", b""))
+            size += len(chunks[-1])
+            if size > self.max_bytes:
+                await self._too_large(send)
+                return
+            if not message.get("more_body"):
+                break
+        body = b"".join(chunks)
+        sent = False
+
+        async def replay() -> Message:
+            nonlocal sent
+            if not sent:
+                sent = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+    async def _too_large(self, send: Send) -> None:
+        response = JSONResponse({"detail": f"request body larger than {self.max_bytes} bytes"}, status_code=413)
+        await response({"type": "http"}, _no_receive, send)
+
+
+async def _no_receive() -> Message:
+    return {"type": "http.disconnect"}
+
+
+async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+    # The default handler echoes the offending input, which may be NaN (not JSON) or megabytes.
+    detail = [{"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")} for e in exc.errors()]
+    return JSONResponse({"detail": jsonable_encoder(detail)}, status_code=422)
+
+
+async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+    log.exception("unhandled error on %s %s", request.method, request.url.path)
+    return JSONResponse({"detail": "internal server error"}, status_code=500)
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings = get_settings()
+    if settings.migrate_on_start:
+        from .migrate import upgrade
+
+        upgrade()
+    yield
+
+
+def _openapi(app: FastAPI) -> dict[str, Any]:
+    """Document each submission body as its solver request model (the route takes a raw object so that
+    validation, and its error shape, stay in the service layer)."""
+    if app.openapi_schema:
+        return app.openapi_schema
+    schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    components = schema.setdefault("components", {}).setdefault("schemas", {})
+    models = {k: s.request_model for k, s in public_scenarios().items()}
+    for path_item in schema.get("paths", {}).values():
+        op = path_item.get("post")
+        if not op or "x-cvfst-kind" not in op:
+            continue
+        model = models[op["x-cvfst-kind"]]
+        body = model.model_json_schema(ref_template="#/components/schemas/{model}")
+        components.update(body.pop("$defs", {}))
+        components[model.__name__] = body
+        content: dict[str, Any] = {"schema": {"$ref": f"#/components/schemas/{model.__name__}"}}
+        examples = body.get("examples")
+        if examples:
+            content["example"] = examples[0]
+        op["requestBody"] = {"required": True, "content": {"application/json": content}}
+    app.openapi_schema = schema
+    return schema
+
+
+def create_app() -> FastAPI:
+    settings = get_settings()
+    app = FastAPI(
+        title="CVFST",
+        version="1",
+        description=(
+            "Coupled vehicle – floating slab track dynamics as a service. Submit a scenario, poll "
+            "`/v1/jobs/{id}`, fetch `/v1/jobs/{id}/result`. SI units throughout. When API keys are "
+            "configured, send `Authorization: Bearer <key>`; a key sees only its own jobs."
+        ),
+        lifespan=_lifespan,
+    )
+    app.include_router(scenarios.build_router())
+    app.include_router(jobs.router)
+    app.include_router(ops.router)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(Exception, _unexpected)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
+    return app
+
+
+app = create_app()

@@ -1,0 +1,96 @@
+"""``/v1/jobs``: list, read, result, cancel.  Reads come from the database only."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Path, Query, Request, status
+from fastapi.responses import JSONResponse
+
+from .. import arrays as array_service
+from ..deps import CallerDep, SessionDep, VisibleJobDep
+from ..schemas import ArrayWindow, ErrorOut, JobOut, JobPage, JobStatus
+from ..services import jobs as job_service
+
+router = APIRouter(prefix="/v1/jobs", tags=["jobs"], responses={401: {"model": ErrorOut}})
+
+
+@router.get("", response_model=JobPage, summary="List jobs, newest first")
+def list_jobs(
+    request: Request,
+    session: SessionDep,
+    caller: CallerDep,
+    status_: Annotated[JobStatus | None, Query(alias="status", description="Only jobs in this status")] = None,
+    kind: Annotated[str | None, Query(max_length=64, description="Only jobs of this scenario kind")] = None,
+    limit: Annotated[int, Query(ge=1, le=200, description="Page size")] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9, description="Jobs to skip")] = 0,
+) -> JobPage:
+    items, total = job_service.list_jobs(session, caller.owner, caller.auth, status_, kind, limit, offset)
+    nxt = None
+    if offset + len(items) < total:
+        url = request.url.include_query_params(offset=offset + limit)
+        nxt = f"{url.path}?{url.query}"
+    return JobPage(items=[JobOut.of(j) for j in items], total=total, limit=limit, offset=offset, next=nxt)
+
+
+@router.get("/{job_id}", response_model=JobOut, responses={404: {"model": ErrorOut}}, summary="Read a job")
+def read_job(job: VisibleJobDep) -> JobOut:
+    return JobOut.of(job)
+
+
+@router.get(
+    "/{job_id}/result",
+    response_model=dict[str, Any],
+    responses={404: {"model": ErrorOut, "description": "Unknown job, or no result (yet)"}},
+    summary="The result of a succeeded job (the same JSON as the CLI prints)",
+)
+def read_result(job: VisibleJobDep, session: SessionDep) -> JSONResponse:
+    result = job_service.result_of(session, job)
+    if result is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job.id} has no result: it is {job.status}")
+    # Stored JSON goes out as is: re-validating tens of MB through a response model gains nothing.
+    return JSONResponse(result)
+
+
+@router.get(
+    "/{job_id}/arrays",
+    response_model=dict[str, int],
+    responses={404: {"model": ErrorOut}},
+    summary="Names and lengths of the large numeric arrays stored with the result",
+)
+def list_arrays(job: VisibleJobDep, session: SessionDep) -> dict[str, int]:
+    return array_service.array_names(session, job.id)
+
+
+@router.get(
+    "/{job_id}/arrays/{name}",
+    response_model=ArrayWindow,
+    responses={404: {"model": ErrorOut}},
+    summary="A window [start, stop) of a stored array (only the chunks it overlaps are read)",
+)
+def read_array(
+    job: VisibleJobDep,
+    session: SessionDep,
+    name: Annotated[str, Path(max_length=200)],
+    start: Annotated[int, Query(ge=0, le=2**40, description="First index")] = 0,
+    stop: Annotated[int | None, Query(ge=0, le=2**40, description="One past the last index")] = None,
+) -> ArrayWindow:
+    total = array_service.array_names(session, job.id).get(name)
+    values = array_service.read_array(session, job.id, name, start, stop) if total is not None else None
+    if values is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job.id} has no array {name!r}")
+    return ArrayWindow(name=name, total=total, start=start, values=values.tolist())
+
+
+@router.delete(
+    "/{job_id}",
+    response_model=JobOut,
+    responses={404: {"model": ErrorOut}, 409: {"model": ErrorOut, "description": "The job already finished"}},
+    summary="Cancel a job",
+    description="A queued job never runs; a running one stops at its next progress check (seconds).",
+)
+def cancel_job(job: VisibleJobDep, session: SessionDep) -> JobOut:
+    try:
+        return JobOut.of(job_service.cancel(session, job))
+    except job_service.Conflict as exc:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None

@@ -1,0 +1,91 @@
+"""Health and Prometheus metrics, both computed from the database (and a broker ping for health)."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+from sqlalchemy import case, func, select, text
+from sqlalchemy.orm import Session
+
+from ..models import STATUSES, Job, WorkerHeartbeat, utcnow
+from ..settings import Settings
+
+DURATION_BUCKETS = (0.5, 1, 2, 5, 10, 30, 60, 120, 300, 600, 1800)
+
+
+def check_database(session: Session) -> tuple[bool, str]:
+    try:
+        session.execute(text("SELECT 1"))
+        return True, "ok"
+    except Exception as exc:
+        session.rollback()
+        return False, f"{type(exc).__name__}: {exc}"[:300]
+
+
+def check_broker() -> tuple[bool, str]:
+    from worker.celery_app import client
+
+    celery = client()
+    try:
+        with celery.connection_for_write() as conn:
+            conn.ensure_connection(max_retries=1, timeout=2)
+        return True, "ok"
+    except Exception as exc:
+        return False, f"{type(exc).__name__}: {exc}"[:300]
+
+
+def workers_seen(session: Session, within_seconds: float) -> list[str]:
+    cutoff = utcnow() - timedelta(seconds=within_seconds)
+    try:
+        return list(session.scalars(select(WorkerHeartbeat.name).where(WorkerHeartbeat.seen_at >= cutoff)))
+    except Exception:
+        session.rollback()
+        return []
+
+
+def _esc(v: str) -> str:
+    return v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+
+
+def prometheus_text(session: Session, settings: Settings) -> str:
+    """Metrics in the Prometheus text exposition format (version 0.0.4)."""
+    lines = [
+        "# HELP cvfst_jobs Jobs in the database by kind and status.",
+        "# TYPE cvfst_jobs gauge",
+    ]
+    counts = session.execute(select(Job.kind, Job.status, func.count()).group_by(Job.kind, Job.status)).all()
+    seen = {(k, s): n for k, s, n in counts}
+    for kind in sorted({k for k, _ in seen}):
+        for st in STATUSES:
+            lines.append(f'cvfst_jobs{{kind="{_esc(kind)}",status="{st}"}} {seen.get((kind, st), 0)}')
+
+    # Run time of succeeded jobs as a cumulative histogram, aggregated in SQL (no rows fetched).
+    lines += [
+        "# HELP cvfst_job_duration_seconds Run time of succeeded jobs.",
+        "# TYPE cvfst_job_duration_seconds histogram",
+    ]
+    d = Job.duration_seconds
+    cols = [func.count(), func.coalesce(func.sum(d), 0.0)]
+    cols += [func.sum(case((d <= b, 1), else_=0)) for b in DURATION_BUCKETS]
+    rows = session.execute(
+        select(Job.kind, *cols).where(Job.status == "succeeded", d.is_not(None)).group_by(Job.kind)
+    ).all()
+    for kind, count, total, *buckets in rows:
+        k = _esc(kind)
+        for b, n in zip(DURATION_BUCKETS, buckets, strict=True):
+            lines.append(f'cvfst_job_duration_seconds_bucket{{kind="{k}",le="{b:g}"}} {int(n or 0)}')
+        lines.append(f'cvfst_job_duration_seconds_bucket{{kind="{k}",le="+Inf"}} {count}')
+        lines.append(f'cvfst_job_duration_seconds_sum{{kind="{k}"}} {float(total):.6f}')
+        lines.append(f'cvfst_job_duration_seconds_count{{kind="{k}"}} {count}')
+
+    attempts = session.execute(select(Job.kind, func.coalesce(func.sum(Job.attempts), 0)).group_by(Job.kind)).all()
+    lines += [
+        "# HELP cvfst_job_attempts_total Attempts started, by kind.",
+        "# TYPE cvfst_job_attempts_total counter",
+    ]
+    lines += [f'cvfst_job_attempts_total{{kind="{_esc(k)}"}} {int(n)}' for k, n in attempts]
+
+    n_workers = len(workers_seen(session, settings.worker_seen_seconds))
+    lines += ["# HELP cvfst_workers_seen Workers with a recent heartbeat.", "# TYPE cvfst_workers_seen gauge"]
+    lines.append(f"cvfst_workers_seen {n_workers}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,110 @@
+"""Wheel-rail interaction (SPEC §4): Hertz normal contact, Kalker creep with Shen-Hedrick-Elkins
+saturation, and a linearised conical contact geometry with a stiff flange beyond the clearance.
+
+Sign conventions (SPEC, z down, y right): for the wheel on side ``s`` (−1 left, +1 right) the lateral
+position of the wheelset relative to that rail head is ``Δy_s``; its rolling radius is
+``r_s = R0 + s λ Δy_s`` (moving right puts the right wheel on its larger, flange-side radius) and the
+vertical approach of wheel and rail is ``δZ = z_wheel − z_rail − z_irregularity + s λ Δy_s``.
+The tabulated-profile geometry of later versions replaces :class:`ConicalGeometry` behind the same
+three functions (rolling radius, contact angle, flange force).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .track import defaults
+
+__all__ = ["ContactParameters", "creep_coefficients", "hertz_force", "hertz_stiffness", "saturate"]
+
+
+def _contact_defaults() -> dict:
+    return defaults()["wheel_rail_contact"]
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """Wheel-rail contact data (SI).  ``tread`` chooses the Hertz constant formula of SPEC §4."""
+
+    wheel_radius: float = 0.42  # R0, m
+    tread: str = "conical"  # "conical": G = 4.57 R^-0.149 1e-8; "worn": G = 3.86 R^-0.115 1e-8
+    youngs_modulus: float = 2.06e11  # Pa (wheel and rail)
+    poisson_ratio: float = 0.3
+    friction: float = 0.3  # μ
+    conicity: float = 0.05  # equivalent conicity λ
+    contact_angle: float = 0.05  # δ0, rad
+    rail_crown_radius: float = 0.3  # m
+    flange_clearance: float = 0.009  # m
+    flange_stiffness: float = 1.0e8  # N/m
+
+    @property
+    def hertz_constant(self) -> float:
+        """G in m/N^(2/3) such that P = (δZ/G)^(3/2)."""
+        if self.tread == "conical":
+            return 4.57 * self.wheel_radius**-0.149 * 1e-8
+        if self.tread == "worn":
+            return 3.86 * self.wheel_radius**-0.115 * 1e-8
+        raise ValueError(f"tread must be 'conical' or 'worn', got {self.tread!r}")
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2 * (1 + self.poisson_ratio))
+
+    @cached_property
+    def _creep_at_unit_load(self) -> np.ndarray:
+        """Kalker coefficients (f11, f22, f23, f33) at N = 1 N; they scale as N^(2/3, 2/3, 1, 4/3)."""
+        d = _contact_defaults()
+        # Curvature sums: rolling radius of the wheel (longitudinal) and rail crown (transverse);
+        # the conical tread and the straight rail have no curvature in the other planes.
+        rho_x, rho_y = 1 / self.wheel_radius, 1 / self.rail_crown_radius
+        a_plus_b = 0.5 * (rho_x + rho_y)
+        theta = np.degrees(np.arccos(abs(rho_x - rho_y) / (rho_x + rho_y)))
+        m = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_m"]["value"])
+        n = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_n"]["value"])
+        k = 2 * (1 - self.poisson_ratio**2) / (np.pi * self.youngs_modulus)  # k_wheel + k_rail
+        scale = (3 * np.pi * k / (4 * a_plus_b)) ** (1 / 3)
+        # The larger semi-axis lies along the smaller curvature sum.
+        a_long, b_lat = (m * scale, n * scale) if rho_x < rho_y else (n * scale, m * scale)
+        if a_long >= b_lat:
+            table, g = d["kalker_nu0p3_a_gt_b"]["value"], b_lat / a_long
+        else:
+            table, g = d["kalker_nu0p3_b_gt_a"]["value"], a_long / b_lat
+        gs = d["kalker_nu0p3_g"]["value"]
+        c11, c22, c23, c33 = (np.interp(g, gs, table[key]) for key in ("C11", "C22", "C23", "C33"))
+        G, ab = self.shear_modulus, a_long * b_lat
+        return np.array([G * ab * c11, G * ab * c22, G * ab**1.5 * c23, G * ab**2 * c33])
+
+
+def hertz_force(dz: np.ndarray, G: float) -> np.ndarray:
+    """Normal force ``P = (δZ/G)^{3/2}`` for ``δZ > 0``, zero otherwise (loss of contact), N."""
+    dz = np.asarray(dz, dtype=float)
+    return np.where(dz > 0, (np.maximum(dz, 0.0) / G) ** 1.5, 0.0)
+
+
+def hertz_stiffness(P: np.ndarray, G: float) -> np.ndarray:
+    """Tangent contact stiffness ``dP/dδZ = 1.5 P^{1/3} / G`` (N/m)."""
+    return 1.5 * np.cbrt(np.asarray(P, dtype=float)) / G
+
+
+def creep_coefficients(N: np.ndarray, params: ContactParameters) -> tuple[np.ndarray, ...]:
+    """Kalker's linear creep coefficients f11, f22 (N), f23 (N·m), f33 (N·m²) at normal loads N."""
+    N = np.maximum(np.asarray(N, dtype=float), 0.0)
+    f = params._creep_at_unit_load
+    n13 = np.cbrt(N)
+    n23 = n13 * n13
+    return f[0] * n23, f[1] * n23, f[2] * N, f[3] * N * n13
+
+
+def saturate(fx: np.ndarray, fy: np.ndarray, mz: np.ndarray, N: np.ndarray, mu: float) -> tuple[np.ndarray, ...]:
+    """Shen-Hedrick-Elkins: scale (Fx, Fy, Mz) so the resultant is ``μN(β − β²/3 + β³/27)``, β = F/(μN) ≤ 3."""
+    F = np.hypot(fx, fy)
+    muN = mu * np.maximum(N, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        beta = np.where(muN > 0, F / muN, 0.0)
+        sat = np.where(beta <= 3, muN * (beta - beta**2 / 3 + beta**3 / 27), muN)
+        eps = np.where(F > 0, sat / F, 1.0)
+    eps = np.where(muN > 0, eps, 0.0)
+    return fx * eps, fy * eps, mz * eps

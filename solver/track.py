@@ -1,0 +1,258 @@
+"""The floating slab track (SPEC §2): two modal rails on fasteners, consecutive modal slabs on steel springs.
+
+Coordinates: x along the track from the start of the first slab, y lateral positive to the right looking
+forward, z vertical positive downward.  The track centreline is the slabs' centreline ``y = W/2``; the
+left rail lies at ``y = W/2 + rail_offsets[0]`` (offset −0.75 m), the right one at ``+0.75 m``.
+
+State of the track (all arrays, no per-element objects):
+
+* rails: modal coordinates ``qV, qL, qT`` of shape (2 rails, N) for vertical bending, lateral bending and
+  torsion, mass-normalised sine modes of a simply supported rail of length ``L_r``;
+* slabs: modal coordinates ``T`` of shape (n_slabs, n_modes) of the free slab's modes (rigid heave, pitch,
+  roll included: the springs hold them), and the rigid lateral motion ``(Y, ψ)`` of shape (n_slabs, 2).
+
+The rail section moves by ``(y, z, θ)`` at its torsion centre; a point ``(0, ry, rz)`` of the section (rz
+down from the centre) moves by ``u_y = y − θ rz`` and ``u_z = z + θ ry``.  Each fastener is two vertical
+pad springs ``k_pv/2`` under the rail foot at ``ry = ±b_p, rz = a_p`` plus a lateral spring ``k_ph`` at the
+foot; the slab points under the pad halves carry the reactions.  The track's own weight is the reference
+state: forces reported are vehicle-induced.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from .plate import PlateModes, modal_analysis
+from .slab import Slab
+
+__all__ = [
+    "FastenerParameters",
+    "FloatingSlabTrack",
+    "RailParameters",
+    "SpringParameters",
+    "TrackModel",
+    "defaults",
+    "layout_positions",
+]
+
+_DEFAULTS = Path(__file__).with_name("data") / "defaults.json"
+
+
+def defaults() -> dict:
+    """The parameter file ``solver/data/defaults.json`` (values with units and sources)."""
+    return json.loads(_DEFAULTS.read_text())
+
+
+def _value(section: str, key: str) -> float:
+    return defaults()[section][key]["value"]
+
+
+def layout_positions(length: float, end_distance: float, pitch: float) -> np.ndarray:
+    """Positions ``end_distance + k·pitch`` that fit in ``[end_distance, length − end_distance]`` (m)."""
+    if pitch <= 0 or end_distance < 0 or 2 * end_distance > length:
+        raise ValueError(f"layout (end distance {end_distance} m, pitch {pitch} m) does not fit length {length} m")
+    n = int(np.floor((length - 2 * end_distance) / pitch + 1e-9)) + 1
+    return end_distance + pitch * np.arange(n)
+
+
+@dataclass(frozen=True)
+class RailParameters:
+    """A rail section (SI units).  Defaults: CHN60 (``defaults.json`` section ``rail``)."""
+
+    youngs_modulus: float = 2.059e11  # Pa
+    vertical_inertia: float = 3.217e-5  # I_y, m⁴ (bending in the vertical plane)
+    lateral_inertia: float = 5.24e-6  # I_z, m⁴
+    torsional_stiffness: float = 1.9587e5  # G K, N·m²/rad
+    density: float = 7860.0  # kg/m³
+    polar_inertia: float = 3.741e-5  # I_0, m⁴
+    mass_per_length: float = 60.64  # kg/m
+    centre_to_foot: float = 0.082  # a_p, torsion centre to the pad, m
+    centre_to_head: float = 0.09453  # h_r, torsion centre to the rail head, m
+    half_foot_width: float = 0.075  # b_p, lateral arm of the pad halves, m
+    damping_ratio: float = 0.0  # modal damping of the rail modes (Zhai school: none; the pads damp)
+
+    @classmethod
+    def preset(cls, name: str = "CHN60") -> RailParameters:
+        if name != "CHN60":
+            raise ValueError(f"unknown rail preset {name!r}; known: 'CHN60'")
+        return cls()
+
+
+@dataclass(frozen=True)
+class FastenerParameters:
+    """Rail pads: stiffness (N/m) and damping (N·s/m) per fastener, and their layout on each slab."""
+
+    vertical_stiffness: float = 4.0e7
+    vertical_damping: float = 5.0e4
+    lateral_stiffness: float = 1.5e7
+    lateral_damping: float = 5.0e4
+    end_distance: float = 0.305  # m from the slab end to the first fastener
+    pitch: float = 0.65  # m
+
+
+@dataclass(frozen=True)
+class SpringParameters:
+    """Steel-spring isolators per spring (N/m, N·s/m) and their layout under each slab.
+
+    The horizontal stiffness acts in x and y (isotropic) and holds the slab's rigid lateral motion.
+    """
+
+    vertical_stiffness: float = 6.9e6
+    vertical_damping: float = 7.5e4
+    horizontal_stiffness: float = 3.45e6
+    horizontal_damping: float = 7.5e4
+    end_distance: float = 0.63
+    pitch: float = 0.65
+    lateral_offsets: tuple[float, ...] = (-1.08, 1.08)  # m from the slab centreline
+    positions: tuple[tuple[float, float], ...] | None = None  # explicit (x, y) slab coordinates, m
+
+    def on(self, slab: Slab) -> np.ndarray:
+        """Spring positions (n, 2) in slab coordinates."""
+        if self.positions is not None:
+            return np.asarray(self.positions, dtype=float).reshape(-1, 2)
+        xs = layout_positions(slab.length, self.end_distance, self.pitch)
+        return np.array([(x, slab.width / 2 + o) for x in xs for o in self.lateral_offsets])
+
+
+@dataclass(frozen=True)
+class FloatingSlabTrack:
+    """A straight floating slab track section: ``n_slabs`` slabs separated by ``joint_gap``, continuous rails.
+
+    ``slab_cutoff_hz`` limits the slab modes kept (flexural modes below it; the three rigid modes always);
+    ``rail_modes`` defaults to about one mode per fastener pitch (shortest half-wave = one pitch).
+    """
+
+    slab: Slab = field(default_factory=Slab)
+    n_slabs: int = 8
+    joint_gap: float = 0.04
+    rail: RailParameters = field(default_factory=RailParameters)
+    fasteners: FastenerParameters = field(default_factory=FastenerParameters)
+    springs: SpringParameters = field(default_factory=SpringParameters)
+    rail_offsets: tuple[float, float] = (-0.75, 0.75)
+    theory: str = "mindlin"
+    method: str = "coupled"
+    terms: tuple[int, int] | None = None
+    slab_cutoff_hz: float = 1000.0
+    rail_modes: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_slabs < 1:
+            raise ValueError(f"n_slabs must be >= 1, got {self.n_slabs}")
+        if self.joint_gap < 0:
+            raise ValueError(f"joint_gap must be >= 0, got {self.joint_gap}")
+        for o in self.rail_offsets:
+            if not 0 < self.slab.width / 2 + o < self.slab.width:
+                raise ValueError(f"rail offset {o} m puts the rail outside the slab width {self.slab.width} m")
+        pos = self.springs.on(self.slab)
+        outside = (pos[:, 0] < 0) | (pos[:, 0] > self.slab.length) | (pos[:, 1] < 0) | (pos[:, 1] > self.slab.width)
+        if outside.any():
+            raise ValueError(f"spring position {pos[np.argmax(outside)].tolist()} lies outside the slab")
+
+    @property
+    def slab_pitch(self) -> float:
+        return self.slab.length + self.joint_gap
+
+    @property
+    def rail_length(self) -> float:
+        """Calculation length L_r of the rails: the whole floating-slab section, m."""
+        return self.n_slabs * self.slab_pitch
+
+    @property
+    def slab_starts(self) -> np.ndarray:
+        return self.slab_pitch * np.arange(self.n_slabs)
+
+    @property
+    def fastener_x_on_slab(self) -> np.ndarray:
+        return layout_positions(self.slab.length, self.fasteners.end_distance, self.fasteners.pitch)
+
+    @property
+    def rail_y_on_slab(self) -> np.ndarray:
+        return self.slab.width / 2 + np.asarray(self.rail_offsets)
+
+    @property
+    def n_rail_modes(self) -> int:
+        if self.rail_modes is not None:
+            return int(self.rail_modes)
+        return int(np.ceil(self.rail_length / self.fasteners.pitch))
+
+    def with_slab(self, **changes) -> FloatingSlabTrack:
+        return replace(self, slab=replace(self.slab, **changes))
+
+
+class TrackModel:
+    """The assembled track: modal data and point matrices, and the linear track forces.
+
+    Everything position-dependent except the wheel positions is evaluated once here.
+    """
+
+    def __init__(self, track: FloatingSlabTrack, modes: PlateModes | None = None) -> None:
+        self.track = track
+        t = track
+        self.modes = modes or modal_analysis(t.slab, t.theory, t.method, t.terms)
+        keep = np.concatenate(
+            [self.modes.rigid, self.modes.elastic[self.modes.elastic_frequencies_hz < t.slab_cutoff_hz]]
+        )
+        self.slab_modes = keep
+        self.slab_omega = self.modes.omega[keep]
+        self.n_slab_modes = len(keep)
+        self.n = t.n_rail_modes
+        L_r, r = t.rail_length, t.rail
+        k = np.arange(1, self.n + 1)
+        self.wavenumber = k * np.pi / L_r
+        self.rail_omega2 = np.stack(
+            [
+                r.youngs_modulus * r.vertical_inertia / r.mass_per_length * self.wavenumber**4,
+                r.youngs_modulus * r.lateral_inertia / r.mass_per_length * self.wavenumber**4,
+                r.torsional_stiffness / (r.density * r.polar_inertia) * self.wavenumber**2,
+            ]
+        )  # (3, N): vertical, lateral, torsion
+        # Mode shape amplitudes: Z_k = sqrt(2/(m_r L_r)) sin(kπx/L_r), Φ_k = sqrt(2/(ρ I0 L_r)) sin(kπx/L_r)
+        self.rail_scale = np.array(
+            [np.sqrt(2 / (r.mass_per_length * L_r))] * 2 + [np.sqrt(2 / (r.density * r.polar_inertia * L_r))]
+        )
+        # Fasteners: global x (n_f,), slab index of each
+        xs = t.fastener_x_on_slab
+        self.fastener_slab = np.repeat(np.arange(t.n_slabs), len(xs))
+        self.fastener_x_local = np.tile(xs, t.n_slabs)
+        self.fastener_x = self.fastener_x_local + t.slab_starts[self.fastener_slab]
+        self.fastener_sine = np.sin(np.outer(self.fastener_x, self.wavenumber))  # (n_f, N)
+        self.n_fasteners = len(self.fastener_x)  # per rail
+        # Slab mode shapes at the pad halves: (rail, half, fastener-on-slab, mode); identical on every slab.
+        b_p = r.half_foot_width
+        pts = np.array([(x, y + s * b_p) for y in t.rail_y_on_slab for s in (-1, 1) for x in xs])
+        self.phi_pads = self.modes.shapes_at(pts, keep).reshape(2, 2, len(xs), -1)
+        self.spring_points = t.springs.on(t.slab)
+        self.phi_springs = self.modes.shapes_at(self.spring_points, keep)  # (n_s, n_m)
+        self.slab_mass = t.slab.mass
+        self.slab_yaw_inertia = t.slab.mass * (t.slab.length**2 + t.slab.width**2) / 12
+        self.damping_ratio = t.slab.damping_ratio
+
+    # ------------------------------------------------------------------ rails at arbitrary points
+    def rail_sine(self, x: np.ndarray) -> np.ndarray:
+        """``sin(kπx/L_r)`` at positions x (m), shape (len(x), N); zero outside the rail."""
+        x = np.asarray(x, dtype=float)
+        s = np.sin(np.outer(x, self.wavenumber))
+        s[(x < 0) | (x > self.track.rail_length)] = 0.0
+        return s
+
+    @cached_property
+    def highest_frequencies(self) -> dict[str, float]:
+        """Highest undamped circular frequencies (rad/s) of each component, for the stability check."""
+        t, r, f = self.track, self.track.rail, self.track.fasteners
+        pad_v = f.vertical_stiffness / (r.mass_per_length * f.pitch)
+        pad_l = f.lateral_stiffness / (r.mass_per_length * f.pitch)
+        pad_t = (f.vertical_stiffness * r.half_foot_width**2 + f.lateral_stiffness * r.centre_to_foot**2) / (
+            r.density * r.polar_inertia * f.pitch
+        )
+        return {
+            "rail vertical bending": float(np.sqrt(self.rail_omega2[0, -1] + pad_v)),
+            "rail lateral bending": float(np.sqrt(self.rail_omega2[1, -1] + pad_l)),
+            "rail torsion": float(np.sqrt(self.rail_omega2[2, -1] + pad_t)),
+            "slab modes": float(self.slab_omega.max() if len(self.slab_omega) else 0.0),
+            "_fastener_count": float(self.n_fasteners * 0 + t.n_slabs),
+        }

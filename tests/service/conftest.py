@@ -1,0 +1,256 @@
+"""Fixtures for the service tests: settings per test, own PostgreSQL database, own Redis server,
+API and Celery worker subprocesses, and bounded waiting.
+
+Tests that need PostgreSQL or Redis skip with a message when those servers are absent; with
+``CI=true`` such a skip is a failure, so that CI always runs them.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PG_ADMIN = os.environ.get("CVFST_TEST_PG", "postgresql+psycopg://postgres@localhost:5432/postgres")
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def unavailable(reason: str) -> None:
+    """Skip (locally) or fail (in CI) a test whose real service is missing."""
+    if IN_CI:
+        pytest.fail(f"CI=true but {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float, interval: float = 0.1, what: str = "condition") -> Any:
+    """Poll ``predicate`` until it returns a truthy value; fail after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    last_exc: Exception | None = None
+    while time.monotonic() < deadline:
+        try:
+            value = predicate()
+            if value:
+                return value
+        except Exception as exc:  # e.g. the server is not listening yet
+            last_exc = exc
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout:g} s waiting for {what} (last error: {last_exc!r})")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def reset_settings() -> None:
+    from app.settings import get_settings
+
+    get_settings.cache_clear()
+
+
+@pytest.fixture
+def settings_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
+    """Embedded settings (SQLite + filesystem broker) in a temporary directory, for in-process tests."""
+    env = {
+        "CVFST_VAR_DIR": str(tmp_path / "var"),
+        "CVFST_TEST_SCENARIOS": "1",
+        "CVFST_API_KEYS": "",
+    }
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    for k in ("CVFST_DATABASE_URL", "CVFST_BROKER_URL", "CVFST_MAX_JOB_SECONDS"):
+        monkeypatch.delenv(k, raising=False)
+    reset_settings()
+    yield env
+    reset_settings()
+
+
+def make_client(monkeypatch: pytest.MonkeyPatch | None = None, **overrides: str):  # noqa: ANN201
+    from fastapi.testclient import TestClient
+
+    if monkeypatch is not None:
+        for k, v in overrides.items():
+            monkeypatch.setenv(k, v)
+    reset_settings()
+    from app.main import create_app
+
+    return TestClient(create_app())
+
+
+@pytest.fixture
+def client(settings_env: dict[str, str]) -> Iterator[Any]:
+    with make_client() as c:
+        yield c
+
+
+# --------------------------------------------------------------------------------------------------
+# Real services
+
+
+@pytest.fixture(scope="session")
+def pg_admin_url() -> str:
+    from sqlalchemy import create_engine, text
+
+    try:
+        engine = create_engine(PG_ADMIN, isolation_level="AUTOCOMMIT", connect_args={"connect_timeout": 3})
+        with engine.connect() as conn:
+            conn.execute(text("SELECT 1"))
+        engine.dispose()
+    except Exception as exc:
+        unavailable(f"PostgreSQL is not reachable at {PG_ADMIN}: {exc}")
+    return PG_ADMIN
+
+
+@pytest.fixture(scope="module")
+def pg_url(pg_admin_url: str) -> Iterator[str]:
+    """A fresh database ``cvfst_test_<random>``, dropped afterwards."""
+    from sqlalchemy import create_engine, text
+
+    name = f"cvfst_test_{uuid.uuid4().hex[:10]}"
+    admin = create_engine(pg_admin_url, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'CREATE DATABASE "{name}"'))
+    url = pg_admin_url.rsplit("/", 1)[0] + f"/{name}"
+    yield url
+    from app.db import engine_for
+
+    engine_for(url).dispose()
+    with admin.connect() as conn:
+        conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+    admin.dispose()
+
+
+class RedisServer:
+    """A private ``redis-server`` on a free port, without persistence, that a test may restart."""
+
+    def __init__(self, tmp: Path):
+        self.port = free_port()
+        self.tmp = tmp
+        self.proc: subprocess.Popen | None = None
+
+    @property
+    def url(self) -> str:
+        return f"redis://127.0.0.1:{self.port}/0"
+
+    def start(self) -> None:
+        args = ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--save", ""]
+        args += ["--appendonly", "no", "--daemonize", "no", "--dir", str(self.tmp)]
+        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        import redis
+
+        wait_for(lambda: redis.Redis(port=self.port, socket_timeout=1).ping(), 10, what="redis-server")
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+
+    def restart(self) -> None:
+        self.stop()
+        self.start()
+
+
+@pytest.fixture(scope="module")
+def redis_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RedisServer]:
+    if shutil.which("redis-server") is None:
+        unavailable("redis-server is not installed (needed to run a private Redis for the tests)")
+    server = RedisServer(tmp_path_factory.mktemp("redis"))
+    server.start()
+    yield server
+    server.stop()
+
+
+class Proc:
+    """A subprocess in its own session, so that a SIGKILL reaches its children too."""
+
+    def __init__(self, args: list[str], env: dict[str, str], log: Path):
+        self.log_path = log
+        self._log = open(log, "ab")  # noqa: SIM115 - kept open for the life of the process
+        self.popen = subprocess.Popen(
+            args, env=env, cwd=ROOT, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def kill(self) -> None:
+        if self.alive():
+            os.killpg(self.popen.pid, signal.SIGKILL)
+            self.popen.wait(timeout=10)
+
+    def stop(self, timeout: float = 15) -> None:
+        if self.alive():
+            # SIGTERM to the leader only: it shuts down its own children (a Celery pool child signalled
+            # directly can leave the pool deadlocked); whatever is left gets SIGKILL.
+            os.kill(self.popen.pid, signal.SIGTERM)
+            try:
+                self.popen.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                pass
+        try:
+            os.killpg(self.popen.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.popen.wait(timeout=10)
+        self._log.close()
+
+    def tail(self, n: int = 40) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
+        except OSError:
+            return ""
+
+
+def service_env(**cvfst: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("CVFST_")}
+    env.update({"PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+    env.update({f"CVFST_{k.upper()}": v for k, v in cvfst.items()})
+    return env
+
+
+def start_worker(env: dict[str, str], log: Path, name: str) -> Proc:
+    from app.cli import worker_command
+
+    return Proc([*worker_command(1), "-n", f"{name}@%h"], env, log)
+
+
+def start_api(env: dict[str, str], log: Path, port: int) -> Proc:
+    args = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port", str(port)]
+    proc = Proc([*args, "--log-level", "warning"], env, log)
+    wait_for(
+        lambda: httpx.get(f"http://127.0.0.1:{port}/openapi.json", timeout=2).status_code == 200,
+        30,
+        what=f"the API on port {port}\n{proc.tail()}",
+    )
+    return proc
+
+
+def cli_result(request: dict[str, Any], tmp: Path) -> dict[str, Any]:
+    """What ``cvfst modal`` prints for ``request`` (one BLAS thread, as in the worker)."""
+    import json
+
+    path = tmp / f"request-{uuid.uuid4().hex[:6]}.json"
+    path.write_text(json.dumps(request))
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", "modal", str(path)],
+        env=service_env(),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    return json.loads(out.stdout)

@@ -1,0 +1,31 @@
+"""Container health check of a worker: exit 0 if a worker on this host wrote its heartbeat recently.
+
+``python -m worker.health`` (docker-compose uses it).  Remote control is disabled in the workers, so
+``celery inspect ping`` is not available; the heartbeat row is the worker's own statement of life.
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+from datetime import timedelta
+
+from sqlalchemy import select
+
+from app.db import session_factory
+from app.models import WorkerHeartbeat, utcnow
+from app.settings import get_settings
+
+
+def main() -> int:
+    cutoff = utcnow() - timedelta(seconds=max(3 * get_settings().reaper_seconds, 30))
+    prefix = f"{socket.gethostname()}:"
+    with session_factory()() as session:
+        names = session.scalars(select(WorkerHeartbeat.name).where(WorkerHeartbeat.seen_at >= cutoff)).all()
+    alive = [n for n in names if n.startswith(prefix)]
+    print("ok" if alive else f"no recent heartbeat from {prefix}*")
+    return 0 if alive else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

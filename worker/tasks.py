@@ -1,0 +1,212 @@
+"""The one Celery task, ``run_job(job_id)``, plus the worker's heartbeat and reaper threads.
+
+The message carries only the job id; the Job row says what to run and whether it still should.
+A redelivered or duplicated message finds the row already claimed or finished and does nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from typing import Any
+
+from celery.exceptions import SoftTimeLimitExceeded
+from celery.signals import worker_process_init, worker_ready, worker_shutdown
+
+from app.db import dispose_all, session_factory
+from app.kinds import public_scenarios
+from app.models import Job
+from app.settings import get_settings
+
+from . import state
+from .celery_app import TASK_NAME, app
+
+log = logging.getLogger("cvfst.worker")
+WORKER_NAME = f"{socket.gethostname()}:{os.getpid()}"
+
+
+class JobStopped(Exception):
+    """Raised from the progress callback when the job was cancelled or taken away from this worker."""
+
+
+class _Runner:
+    """Heartbeat thread + throttled progress for one attempt of one job."""
+
+    def __init__(self, job_id: str, attempt: int):
+        self.job_id, self.attempt = job_id, attempt
+        self.settings = get_settings()
+        self.stopped = threading.Event()  # set when the row is no longer ours
+        self._done = threading.Event()
+        self._lock = threading.Lock()
+        self._pending: tuple[float, str] | None = None  # latest progress not yet written
+        self._last_progress = 0.0
+        self._thread = threading.Thread(target=self._beat, name=f"heartbeat-{job_id}", daemon=True)
+
+    def __enter__(self) -> _Runner:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._done.set()
+        self._thread.join(timeout=5)
+
+    def _flush(self) -> None:
+        """Write the heartbeat and the latest unwritten progress; note if the row is no longer ours."""
+        with self._lock:
+            pending, self._pending = self._pending, None
+            with session_factory()() as session:
+                if not state.heartbeat(session, self.job_id, self.attempt, pending):
+                    self.stopped.set()
+            if pending is not None:
+                self._last_progress = time.monotonic()
+
+    def _beat(self) -> None:
+        # The solver may spend long stretches between progress calls: the heartbeat keeps the job
+        # alive for the reaper, writes progress that the throttle held back, and notices a cancellation.
+        while not self._done.wait(self.settings.heartbeat_seconds):
+            try:
+                self._flush()
+            except Exception as exc:  # a database hiccup must not kill the run; the next beat retries
+                log.warning("heartbeat of %s failed: %r", self.job_id, exc)
+
+    def progress(self, fraction: float, message: str) -> None:
+        if self.stopped.is_set():
+            raise JobStopped(self.job_id)
+        self._pending = (fraction, message)
+        if time.monotonic() - self._last_progress >= self.settings.progress_seconds:
+            try:
+                self._flush()
+            except Exception as exc:  # as in _beat: the heartbeat thread will write it later
+                log.warning("progress of %s not written: %r", self.job_id, exc)
+            if self.stopped.is_set():
+                raise JobStopped(self.job_id)
+
+
+@app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True, ignore_result=True)
+def run_job(self: Any, job_id: str) -> str:
+    factory = session_factory()
+    with factory() as session:
+        attempt = state.claim(session, job_id, WORKER_NAME)
+        if attempt is None:
+            status = state.status_of(session, job_id)
+            log.info("job %s not claimed (status %s): nothing to do", job_id, status)
+            return f"skipped ({status})"
+        job = session.get(Job, job_id)
+        kind, payload = job.kind, job.input
+    log.info("job %s (%s) attempt %d started", job_id, kind, attempt)
+    try:
+        scenarios = public_scenarios()
+        if kind not in scenarios:
+            raise ValueError(f"this worker does not know the scenario kind {kind!r}")
+        scenario = scenarios[kind]
+        with _Runner(job_id, attempt) as runner:
+            request = scenario.request_model.model_validate(payload)
+            result = scenario.runner(request, runner.progress)
+    except JobStopped:
+        log.info("job %s stopped: cancelled or taken over", job_id)
+        return "stopped"
+    except SoftTimeLimitExceeded:
+        with factory() as session:
+            state.fail(session, job_id, attempt, f"time limit of {get_settings().soft_time_limit:g} s exceeded")
+        return "failed"
+    except Exception as exc:
+        log.warning("job %s failed: %s", job_id, traceback.format_exc())
+        with factory() as session:
+            state.fail(session, job_id, attempt, f"{type(exc).__name__}: {exc}")
+        return "failed"
+    try:
+        # NaN or Infinity cannot be stored as JSON nor served; say so instead of failing at the insert.
+        json.dumps(result, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        with factory() as session:
+            state.fail(session, job_id, attempt, f"the result is not valid JSON: {exc}")
+        return "failed"
+    with factory() as session:
+        ok = state.succeed(session, job_id, attempt, result)
+    log.info("job %s %s", job_id, "succeeded" if ok else "finished but was no longer ours; result dropped")
+    return "succeeded" if ok else "dropped"
+
+
+# --------------------------------------------------------------------------------------------------
+# Worker-level threads (main process): worker heartbeat for /health and the reaper.
+
+_stop_reaper = threading.Event()
+
+
+def reap_once() -> dict[str, list[str]]:
+    """One reaper pass: stale running jobs back to the queue (or failed), unsent queued jobs sent."""
+    from app.services.jobs import send
+
+    s = get_settings()
+    with session_factory()() as session:
+        state.worker_seen(session, WORKER_NAME)
+        requeued = state.reap_stale(session, s.stale_seconds)
+        # Re-send long-queued jobs only if the broker holds fewer messages than there are queued jobs:
+        # otherwise they are merely waiting in a backlog, and re-sending would only add duplicates.
+        depth = broker_depth()
+        include_old = depth is None or depth < state.queued_count(session)
+        resent = state.unsent_queued(session, s.requeue_seconds, include_old=include_old)
+    for job_id in requeued + resent:
+        try:
+            send(job_id)
+        except Exception as exc:  # broker away: mark unsent so that a later pass tries again
+            log.warning("reaper could not send %s: %r", job_id, exc)
+            with session_factory()() as session:
+                state.mark_unsent(session, job_id)
+    if requeued or resent:
+        log.warning("reaper: re-queued %s, re-sent %s", requeued, resent)
+    return {"requeued": requeued, "resent": resent}
+
+
+def broker_depth() -> int | None:
+    """Messages waiting in the job queue (None if the broker cannot say)."""
+    try:
+        with app.connection_for_read() as conn:
+            conn.ensure_connection(max_retries=1, timeout=2)
+            return int(conn.default_channel.queue_declare(queue=app.conf.task_default_queue, passive=True)[1])
+    except Exception:
+        return None
+
+
+def _parent_gone() -> bool:
+    """Started by ``cvfst serve`` (CVFST_PARENT_PID) and that process has died: stop, do not linger."""
+    parent = os.environ.get("CVFST_PARENT_PID")
+    return bool(parent) and os.getppid() != int(parent)
+
+
+def _reaper_loop() -> None:
+    period = get_settings().reaper_seconds
+    while not _stop_reaper.is_set():
+        if _parent_gone():
+            log.warning("parent process %s is gone; shutting down", os.environ.get("CVFST_PARENT_PID"))
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        try:
+            reap_once()
+        except Exception as exc:  # database or broker away: try again next period
+            log.warning("reaper pass failed: %r", exc)
+        _stop_reaper.wait(period)
+
+
+@worker_ready.connect
+def _start_reaper(**_: Any) -> None:
+    threading.Thread(target=_reaper_loop, name="cvfst-reaper", daemon=True).start()
+
+
+@worker_shutdown.connect
+def _stop(**_: Any) -> None:
+    _stop_reaper.set()
+
+
+@worker_process_init.connect
+def _child_init(**_: Any) -> None:
+    # A forked pool process must not reuse the parent's pooled database connections.
+    global WORKER_NAME
+    dispose_all()
+    WORKER_NAME = f"{socket.gethostname()}:{os.getpid()}"
