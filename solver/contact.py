@@ -39,6 +39,11 @@ class ContactParameters:
     rail_crown_radius: float = 0.3  # m
     flange_clearance: float = 0.009  # m
     flange_stiffness: float = 1.0e8  # N/m
+    # Whether the rail head's own lateral velocity enters the lateral creepage.  The creep law then acts
+    # as a damper f22/v (~5e5 N·s/m) on the rail head, whose effective modal mass is only ~10-40 kg:
+    # an explicit step needs Δt < 2 m / c ≈ 5e-5 s.  Off by default (as in Zhai-school models, the
+    # creepages follow the wheelset's motion; the rail is driven by the creep forces).
+    creep_rail_velocity: bool = False
 
     @property
     def hertz_constant(self) -> float:
