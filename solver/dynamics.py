@@ -16,13 +16,23 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 
 from .contact import ContactParameters, creep_coefficients, hertz_force, saturate
 from .irregularity import TrackIrregularity
 from .track import TrackModel
 from .vehicle import Vehicle
 
-__all__ = ["ContactState", "CoupledSystem", "StabilityReport", "static_equilibrium", "zhai_integrate"]
+__all__ = [
+    "ContactState",
+    "CoupledSystem",
+    "StabilityReport",
+    "parked_system",
+    "static_equilibrium",
+    "track_static_response",
+    "track_stiffness",
+    "zhai_integrate",
+]
 
 SIDES = np.array([-1.0, 1.0])  # left, right
 
@@ -131,13 +141,18 @@ class CoupledSystem:
 
         T = X[S["slab"]].reshape(ns, nm)
         Td = V[S["slab"]].reshape(ns, nm)
-        w_pad = (T @ self._phi_pad.T).reshape(-1, 2, 2)  # (n_f, rail, half)
-        wd_pad = (Td @ self._phi_pad.T).reshape(-1, 2, 2)
+        nsf = tm.n_slab_fasteners  # the rest stand on the rigid approaches: no slab motion under them
+        w_pad = np.zeros((tm.n_fasteners, 2, 2))
+        wd_pad = np.zeros((tm.n_fasteners, 2, 2))
+        w_pad[:nsf] = (T @ self._phi_pad.T).reshape(-1, 2, 2)  # (n_f, rail, half)
+        wd_pad[:nsf] = (Td @ self._phi_pad.T).reshape(-1, 2, 2)
         lat = X[S["slab_lat"]].reshape(ns, 2)
         latd = V[S["slab_lat"]].reshape(ns, 2)
         k_of_f = tm.fastener_slab
-        y_s = lat[k_of_f, 0] + lat[k_of_f, 1] * self._x_rel_f  # slab lateral under each fastener
-        yd_s = latd[k_of_f, 0] + latd[k_of_f, 1] * self._x_rel_f
+        y_s = np.zeros(tm.n_fasteners)
+        yd_s = np.zeros(tm.n_fasteners)
+        y_s[:nsf] = lat[k_of_f, 0] + lat[k_of_f, 1] * self._x_rel_f  # slab lateral under each fastener
+        yd_s[:nsf] = latd[k_of_f, 0] + latd[k_of_f, 1] * self._x_rel_f
 
         # Pads: two vertical halves at ±b_p under the rail foot, lateral spring at the foot (depth a_p).
         half = SIDES[None, None, :] * r.half_foot_width
@@ -151,7 +166,7 @@ class CoupledSystem:
         g_f = np.hstack([-P_half.sum(axis=2), -P_lat, -(P_half * half).sum(axis=2) + r.centre_to_foot * P_lat])
 
         # Slab: pad reactions and springs.
-        F_slab = P_half.reshape(ns, -1) @ self._phi_pad
+        F_slab = P_half[:nsf].reshape(ns, -1) @ self._phi_pad
         w_s, wd_s = T @ self._phi_spring.T, Td @ self._phi_spring.T  # (ns, n_s)
         F_spring = sp.vertical_stiffness * w_s + sp.vertical_damping * wd_s
         F_slab -= F_spring @ self._phi_spring
@@ -162,12 +177,12 @@ class CoupledSystem:
         n_sp = len(rx)
         F_lat = np.empty((ns, 2))
         F_lat[:, 0] = (
-            P_lat.sum(axis=1).reshape(ns, -1).sum(axis=1)
+            P_lat[:nsf].sum(axis=1).reshape(ns, -1).sum(axis=1)
             - n_sp * (kh * lat[:, 0] + ch * latd[:, 0])
             - rx.sum() * (kh * lat[:, 1] + ch * latd[:, 1])
         )
         F_lat[:, 1] = (
-            (P_lat.sum(axis=1) * self._x_rel_f).reshape(ns, -1).sum(axis=1)
+            (P_lat[:nsf].sum(axis=1) * self._x_rel_f).reshape(ns, -1).sum(axis=1)
             - rx.sum() * (kh * lat[:, 0] + ch * latd[:, 0])
             - (rx @ rx + ry @ ry) * (kh * lat[:, 1] + ch * latd[:, 1])
         )
@@ -229,36 +244,48 @@ class CoupledSystem:
 
     # ------------------------------------------------------------------ linearisation
     def jacobian(self, X: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """``−∂F/∂X`` at (X, V = 0) by central differences (the stiffness of the linearised system)."""
+        """``−∂F/∂X`` at (X, V = 0) by forward differences (the stiffness of the linearised system)."""
         V = np.zeros_like(X)
         J = np.empty((self.n_dof, self.n_dof))
         h = np.full_like(X, 1e-9)  # m or modal units: far below the Hertz approach (~1e-4 m)
+        f0 = self.forces(X, V, t)
         for j in range(self.n_dof):
             e = np.zeros_like(X)
             e[j] = h[j]
-            J[:, j] = -(self.forces(X + e, V, t) - self.forces(X - e, V, t)) / (2 * h[j])
+            J[:, j] = -(self.forces(X + e, V, t) - f0) / h[j]
         return J
 
 
-def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9, max_iter: int = 30) -> np.ndarray:
+def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9, max_iter: int = 60) -> np.ndarray:
     """State X with ``F(X, 0, t) = 0``: the whole system at rest under gravity (Newton, FD Jacobian)."""
     X = np.zeros(system.n_dof)
     veh = system.vehicle
     S = system.slices
-    # Start from the car on a rigid track, wheels pressed by the static wheel load.
+    # Start from the car on a rigid track, wheels pressed by the static wheel load and resting on the
+    # irregularity under them (so that every wheel starts in contact: the Jacobian is then regular).
     X[S["vehicle"]] = veh.static_deflection() + system.G * veh.static_wheel_load ** (2 / 3) * veh.vertical_unit()
+    irr = system.irregularity.at(system.wheelset_x(t))
+    for j in range(4):
+        X[veh.dof(f"wheelset{j + 1}", "Z")] += 0.5 * (irr.z_left[j] + irr.z_right[j])
+        X[veh.dof(f"wheelset{j + 1}", "roll")] += (irr.z_right[j] - irr.z_left[j]) / (2 * veh.params.a0)
     scale = np.abs(system.vehicle.gravity).max()
     J = system.jacobian(X, t)
     # DOFs without static stiffness (the wheelsets' spin perturbation, held only by creep, a velocity
     # effect) stay at zero; their small creep torque is balanced within the first steps of a run.
     active = np.abs(np.diag(J)) > 0
-    for it in range(max_iter):
+    # Chord iterations (one factorised Jacobian): the only nonlinearity is the contact, mild near the
+    # Hertz deflection of the start guess; refresh the Jacobian if convergence stalls.
+    lu = scipy.linalg.lu_factor(J[np.ix_(active, active)])
+    previous = np.inf
+    for _ in range(max_iter):
         F = system.forces(X, np.zeros_like(X), t)
-        if np.abs(F[active]).max() < tol * scale:
+        residual = np.abs(F[active]).max()
+        if residual < tol * scale:
             return X
-        if it > 0:
-            J = system.jacobian(X, t)
-        X[active] += np.linalg.solve(J[np.ix_(active, active)], F[active])
+        if residual > 0.5 * previous:
+            lu = scipy.linalg.lu_factor(system.jacobian(X, t)[np.ix_(active, active)])
+        previous = residual
+        X[active] += scipy.linalg.lu_solve(lu, F[active])
     raise RuntimeError(f"static equilibrium did not converge: residual {np.abs(F).max():.3g} N")
 
 
@@ -296,3 +323,48 @@ def zhai_integrate(
         if progress is not None and k % progress_every == 0:
             progress(k / n_steps, f"step {k} of {n_steps}")
     return X, V
+
+
+def track_stiffness(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness matrix of the track DOFs (the car parked off the rails) and their indices.
+
+    The track is linear, so unit steps of the force function give its exact columns.
+    """
+    S = system.slices
+    tr = np.arange(S["rail_v"].start, system.n_dof)
+    X = np.zeros(system.n_dof)
+    V = np.zeros_like(X)
+    f0 = system.forces(X, V, 0.0)
+    K = np.empty((len(tr), len(tr)))
+    for col, j in enumerate(tr):
+        X[j] = 1.0
+        K[:, col] = -(system.forces(X, V, 0.0) - f0)[tr]
+        X[j] = 0.0
+    return K, tr
+
+
+def parked_system(track: TrackModel, contact: ContactParameters | None = None) -> CoupledSystem:
+    """The track with the default car parked off the rails (x < 0): the track alone, as a CoupledSystem."""
+    from .vehicle import Vehicle
+
+    return CoupledSystem(Vehicle(), track, contact or ContactParameters(), TrackIrregularity.none(), 1.0, -100.0)
+
+
+def track_static_response(track: TrackModel, loads: list[tuple[int, float, float]]) -> tuple[np.ndarray, ContactState]:
+    """Static response of the track alone to vertical point loads ``(rail 0 left / 1 right, x m, F N down)``.
+
+    Uses the same force function as the dynamics, so it checks the assembled track model against an
+    independent static solution.  Returns the state vector and the internal forces.
+    """
+    system = parked_system(track)
+    K, tr = track_stiffness(system)
+    S, N = system.slices, track.n
+    rhs = np.zeros(system.n_dof)
+    for rail, x, F in loads:
+        start = S["rail_v"].start + rail * N
+        rhs[start : start + N] += F * track.rail_scale[0] * track.rail_sine([x])[0]
+    X = np.zeros(system.n_dof)
+    X[tr] = np.linalg.solve(K, rhs[tr])
+    state = ContactState()
+    system.forces(X, np.zeros_like(X), 0.0, state)
+    return X, state

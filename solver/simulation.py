@@ -65,7 +65,6 @@ def stability_estimate(system: CoupledSystem, static_wheel_load: float) -> Stabi
     """
     tm = system.track
     comps = dict(tm.highest_frequencies)
-    comps.pop("_fastener_count", None)
     k_h = 1.5 * np.cbrt(static_wheel_load) / system.G
     m_rail = tm.track.rail.mass_per_length * tm.track.rail_length / tm.n  # 1/ΣZ² ≈ m L / N (sin² averages ½·2)
     comps["wheel-rail contact"] = float(np.sqrt(k_h * (1 / m_rail + 1 / system.vehicle.params.Mw)))
@@ -123,9 +122,9 @@ def simulate(
     x0_obs = trk.slab_starts[k_obs]
     rail_points = np.atleast_1d(x0_obs + L / 2 if rail_points is None else np.asarray(rail_points, dtype=float))
 
-    # Placement: rear wheelset at the start of slab 2 (or of the track for a single slab).
+    # Placement: rear wheelset at the start of slab 2 (of slab 1 for a single slab).
     span = vehicle.wheelset_offsets[0] - vehicle.wheelset_offsets[-1]
-    x_rear = trk.slab_pitch if n_s > 1 else 0.5
+    x_rear = trk.slab_starts[1 if n_s > 1 else 0]
     x_front = x_rear + span
     if duration is None:
         duration = max(0.0, x0_obs + L + 1.0 - x_rear) / speed

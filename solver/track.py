@@ -1,6 +1,6 @@
 """The floating slab track (SPEC §2): two modal rails on fasteners, consecutive modal slabs on steel springs.
 
-Coordinates: x along the track from the start of the first slab, y lateral positive to the right looking
+Coordinates: x along the track from the start of the rails, y lateral positive to the right looking
 forward, z vertical positive downward.  The track centreline is the slabs' centreline ``y = W/2``; the
 left rail lies at ``y = W/2 + rail_offsets[0]`` (offset −0.75 m), the right one at ``+0.75 m``.
 
@@ -16,6 +16,11 @@ down from the centre) moves by ``u_y = y − θ rz`` and ``u_z = z + θ ry``.  E
 pad springs ``k_pv/2`` under the rail foot at ``ry = ±b_p, rz = a_p`` plus a lateral spring ``k_ph`` at the
 foot; the slab points under the pad halves carry the reactions.  The track's own weight is the reference
 state: forces reported are vehicle-induced.
+
+Before the first and after the last floating slab the rails run on fasteners on a rigid base for
+``approach_length`` (the ordinary track that bounds a floating-slab section).  Without it the rails'
+pinned ends would sit at the edge of a floating slab and hold its end down as it pitches — a spurious
+reaction of several percent of the car's weight when a bogie is near the end.
 """
 
 from __future__ import annotations
@@ -139,12 +144,15 @@ class FloatingSlabTrack:
     terms: tuple[int, int] | None = None
     slab_cutoff_hz: float = 1000.0
     rail_modes: int | None = None
+    approach_length: float = 6.5  # m of rail on fasteners on a rigid base at each end
 
     def __post_init__(self) -> None:
         if self.n_slabs < 1:
             raise ValueError(f"n_slabs must be >= 1, got {self.n_slabs}")
         if self.joint_gap < 0:
             raise ValueError(f"joint_gap must be >= 0, got {self.joint_gap}")
+        if self.approach_length < 0:
+            raise ValueError(f"approach_length must be >= 0, got {self.approach_length}")
         for o in self.rail_offsets:
             if not 0 < self.slab.width / 2 + o < self.slab.width:
                 raise ValueError(f"rail offset {o} m puts the rail outside the slab width {self.slab.width} m")
@@ -159,12 +167,23 @@ class FloatingSlabTrack:
 
     @property
     def rail_length(self) -> float:
-        """Calculation length L_r of the rails: the whole floating-slab section, m."""
-        return self.n_slabs * self.slab_pitch
+        """Calculation length L_r of the rails: the floating-slab section and the two approaches, m."""
+        return self.n_slabs * self.slab_pitch - self.joint_gap + 2 * self.approach_length
 
     @property
     def slab_starts(self) -> np.ndarray:
-        return self.slab_pitch * np.arange(self.n_slabs)
+        """x of the start of each slab, m (track coordinates)."""
+        return self.approach_length + self.slab_pitch * np.arange(self.n_slabs)
+
+    @property
+    def ground_fastener_x(self) -> np.ndarray:
+        """Fasteners on the rigid approaches, continuing the pitch of the slab fasteners, m."""
+        p = self.fasteners.pitch
+        first = self.slab_starts[0] + self.fastener_x_on_slab[0]
+        last = self.slab_starts[-1] + self.fastener_x_on_slab[-1]
+        before = first - p * np.arange(1, int(np.floor(first / p - 1e-9)) + 1)
+        after = last + p * np.arange(1, int(np.floor((self.rail_length - last) / p - 1e-9)) + 1)
+        return np.sort(np.concatenate([before, after]))
 
     @property
     def fastener_x_on_slab(self) -> np.ndarray:
@@ -219,7 +238,11 @@ class TrackModel:
         xs = t.fastener_x_on_slab
         self.fastener_slab = np.repeat(np.arange(t.n_slabs), len(xs))
         self.fastener_x_local = np.tile(xs, t.n_slabs)
-        self.fastener_x = self.fastener_x_local + t.slab_starts[self.fastener_slab]
+        # Slab fasteners first (slab-major order), then those on the rigid approaches.
+        self.n_slab_fasteners = len(self.fastener_slab)
+        self.fastener_x = np.concatenate(
+            [self.fastener_x_local + t.slab_starts[self.fastener_slab], t.ground_fastener_x]
+        )
         self.fastener_sine = np.sin(np.outer(self.fastener_x, self.wavenumber))  # (n_f, N)
         self.n_fasteners = len(self.fastener_x)  # per rail
         # Slab mode shapes at the pad halves: (rail, half, fastener-on-slab, mode); identical on every slab.
@@ -243,7 +266,7 @@ class TrackModel:
     @cached_property
     def highest_frequencies(self) -> dict[str, float]:
         """Highest undamped circular frequencies (rad/s) of each component, for the stability check."""
-        t, r, f = self.track, self.track.rail, self.track.fasteners
+        r, f = self.track.rail, self.track.fasteners
         pad_v = f.vertical_stiffness / (r.mass_per_length * f.pitch)
         pad_l = f.lateral_stiffness / (r.mass_per_length * f.pitch)
         pad_t = (f.vertical_stiffness * r.half_foot_width**2 + f.lateral_stiffness * r.centre_to_foot**2) / (
@@ -254,5 +277,4 @@ class TrackModel:
             "rail lateral bending": float(np.sqrt(self.rail_omega2[1, -1] + pad_l)),
             "rail torsion": float(np.sqrt(self.rail_omega2[2, -1] + pad_t)),
             "slab modes": float(self.slab_omega.max() if len(self.slab_omega) else 0.0),
-            "_fastener_count": float(self.n_fasteners * 0 + t.n_slabs),
         }
