@@ -391,6 +391,27 @@ def main() -> None:
         figure_frequency_ratio(),
         "",
     ]
+    if "--modal-only" not in sys.argv:
+        from docs.validation_dynamics import (
+            section_hammer,
+            section_integrator,
+            section_irregularity,
+            section_statics,
+            section_thin_vs_thick,
+        )
+
+        parts += [
+            section_statics(),
+            "",
+            section_integrator(),
+            "",
+            section_irregularity(),
+            "",
+            section_hammer(),
+            "",
+            section_thin_vs_thick(FIG),
+            "",
+        ]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
     (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")
