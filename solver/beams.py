@@ -20,7 +20,7 @@ Conventions used throughout the package
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
@@ -115,7 +115,7 @@ def timoshenko_free_free_roots(n_roots: int, r2: float, s2: float) -> np.ndarray
 
 def _brackets(r2: float, s2: float, b_hi: float) -> tuple[np.ndarray, np.ndarray]:
     """Grid on (0, b_hi] uniform in ``q = bβ`` (step 0.05 rad) and the indices where the sign changes."""
-    b_dense = np.geomspace(1e-3, b_hi, 20001)
+    b_dense = np.geomspace(1e-3, b_hi, 2001)  # q(b) is smooth and monotonic: a coarse map suffices
     q_dense = _wavenumbers(b_dense, r2, s2)[1]  # monotonic in b
     q_grid = np.arange(q_dense[0], q_dense[-1], 0.05)
     b_grid = np.unique(np.concatenate([np.interp(q_grid, q_dense, b_dense), [b_hi]]))
@@ -123,6 +123,7 @@ def _brackets(r2: float, s2: float, b_hi: float) -> tuple[np.ndarray, np.ndarray
     return b_grid, np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]
 
 
+@lru_cache(maxsize=4096)
 def count_roots_below_cutoff(r2: float, s2: float, limit: int = 200) -> int:
     """Number of flexural free-free roots below the second-spectrum cut-off (at most ``limit``)."""
     b_cut = second_spectrum_cutoff(r2, s2)
