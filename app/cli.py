@@ -1,6 +1,8 @@
-"""The ``cvfst`` command line: run scenarios locally (``cvfst modal REQUEST.json``) and, with the
+"""The ``cvfst`` command line: run scenarios locally (``cvfst modal REQUEST.json``, ``cvfst simulate
+REQUEST.json [--series out.npz]``, ``cvfst impact REQUEST.json [--series out.npz]``) and, with the
 service installed, ``cvfst serve``.  Exit status 2 means the request was invalid; the message names
-the offending field."""
+the offending field.  ``--series`` saves the time series (the arrays the service stores beside the
+result) as a NumPy ``.npz`` file with the same array names and shapes."""
 
 from __future__ import annotations
 
@@ -25,10 +27,10 @@ def format_validation_error(exc: Any) -> str:
     return "\n".join(lines)
 
 
-def _run_scenario(kind: str, path: str) -> int:
+def _run_scenario(kind: str, path: str, series: str | None = None) -> int:
     from pydantic import ValidationError
 
-    from solver.scenarios import SCENARIOS, run
+    from solver.scenarios import SCENARIOS, run_with_series
 
     try:
         payload = _load(path)
@@ -40,7 +42,11 @@ def _run_scenario(kind: str, path: str) -> int:
     except ValidationError as exc:
         print(f"cvfst: invalid request:\n{format_validation_error(exc)}", file=sys.stderr)
         return 2
-    result = run(kind, request)
+    result, arrays = run_with_series(kind, request)
+    if series is not None:
+        import numpy as np
+
+        np.savez(series, **arrays)
     json.dump(result, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0
@@ -133,10 +139,21 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     p_modal = sub.add_parser("modal", help="slab natural frequencies and mode shapes (JSON request file or -)")
     p_modal.add_argument("request", help="path of the request JSON, or - for standard input")
+    for name, help_text in (
+        ("simulate", "a car running over the floating slab track (time series of forces and accelerations)"),
+        ("impact", "a hammer impact test on one slab (response and accelerance FRF)"),
+    ):
+        p = sub.add_parser(name, help=f"{help_text} (JSON request file or -)")
+        p.add_argument("request", help="path of the request JSON, or - for standard input")
+        p.add_argument("--series", metavar="OUT.npz", help="also save the time series (NumPy .npz)")
     _add_serve_parser(sub)
     args = parser.parse_args(argv)
     if args.command == "modal":
         return _run_scenario("modal_analysis", args.request)
+    if args.command == "simulate":
+        return _run_scenario("simulation", args.request, args.series)
+    if args.command == "impact":
+        return _run_scenario("impact_test", args.request, args.series)
     if args.command == "serve":
         return _serve(args.host, args.port, args.workers)
     parser.error(f"unknown command {args.command}")

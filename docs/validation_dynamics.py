@@ -125,19 +125,18 @@ def section_integrator() -> str:
     pz, pi = np.array(pz), np.array(pi)
     err = np.abs(pz - pi).max() / np.abs(pi).max()
     rows = []
-    tm = TrackModel(FloatingSlabTrack(n_slabs=3))
-    irr2 = random_irregularity(40.0, 0.0025, class_=6, short_wave=True, seed=5)
-    peaks = {}
-    for step in (1e-4, 5e-5):
-        r = simulate(Vehicle(), tm, 22.22, irr2, time_step=step, duration=0.25)
-        peaks[step] = {
-            k: np.abs(r.signals[k].data).max()
-            for k in ("wheel_rail_vertical_force", "spring_force", "fastener_force", "slab_acceleration")
-        }
-    for k in peaks[1e-4]:
-        rows.append(
-            [k, f"{peaks[1e-4][k]:.5g}", f"{peaks[5e-5][k]:.5g}", f"{100 * (peaks[1e-4][k] / peaks[5e-5][k] - 1):+.2f}"]
-        )
+    tm = TrackModel(FloatingSlabTrack())
+    names = ("wheel_rail_vertical_force", "spring_force", "fastener_force", "slab_acceleration")
+    steps = (1e-4, 5e-5, 2.5e-5)
+    for seed in (1, 2):
+        irr2 = random_irregularity(100.0, 0.0025, class_=6, short_wave=True, seed=seed)
+        peaks = {}
+        for step in steps:
+            r = simulate(Vehicle(), tm, 22.22, irr2, time_step=step)
+            peaks[step] = {k: np.abs(r.signals[k].data).max() for k in names}
+        for k in names:
+            ref = peaks[steps[-1]][k]
+            rows.append([seed, k, f"{ref:.5g}"] + [f"{100 * (peaks[st][k] / ref - 1):+.2f}" for st in steps[:2]])
     return "\n".join(
         [
             "## 9. Time integration",
@@ -146,9 +145,15 @@ def section_integrator() -> str:
             f"(3 slabs, class-6 irregularity, 0.03 s): largest wheel-rail force difference "
             f"**{100 * err:.3f} %** of the peak force (solve_ivp took {t_ivp:.1f} s).",
             "",
-            "Halving the time step (class 6 + short wave, 0.25 s):",
+            "Time-step convergence of the peaks, reference case (8 slabs, class 6 + short wave, until the car "
+            "has left slab 4), relative to Δt = 2.5e-5 s:",
             "",
-            _table(["peak of", "Δt = 1e-4 s", "Δt = 5e-5 s", "difference %"], rows),
+            _table(["seed", "peak of", "Δt = 2.5e-5 s", "Δt = 1e-4 s, diff %", "Δt = 5e-5 s, diff %"], rows),
+            "",
+            "The errors fall about fourfold per halving (Zhai's method is second order). Spring and fastener "
+            "forces are converged to < 1 % at the default Δt = 1e-4 s; the wheel-rail force and the slab "
+            "acceleration, driven by the 1 cm short waves (about 2.2 kHz at 80 km/h), can be a few percent off "
+            "at 1e-4 s and are within 1 % at 5e-5 s: use `time_step: 5e-5` for their peaks.",
         ]
     )
 

@@ -6,18 +6,30 @@ One flat state vector holds every degree of freedom::
       | slab modes (n_slabs, n_m) | slab lateral rigid motion (n_slabs, 2: Y, yaw) ]
 
 The mass matrix is diagonal (rigid bodies, mass-normalised modes), so Zhai's explicit method needs no
-solve: ``A = F(X, V, t) / m``.  :meth:`CoupledSystem.forces` evaluates every force with a handful of
-matrix products over all fasteners, springs and wheels at once (no per-element Python loop).
+solve: ``A = F(X, V, t) / m``.  :meth:`CoupledSystem.forces` evaluates every force over all fasteners,
+springs and wheels at once.  Two implementations compute the same numbers:
+
+* :meth:`CoupledSystem.forces_reference`, plain NumPy (a handful of matrix products, no per-element Python
+  loop) — the readable reference;
+* the compiled kernel :func:`solver._kernels.coupled_forces` (Numba), loops plus four small BLAS products
+  over preallocated work arrays, used by :meth:`CoupledSystem.forces` and by :func:`zhai_integrate`
+  (which also runs the time steps between two recorded samples in compiled code).  About 150 NumPy calls
+  on arrays of ~10² elements made the reference cost ~0.35 ms a call, almost all of it call overhead;
+  ``bench/simulation.py`` measures both, ``tests/test_kernel_equivalence.py`` holds them equal to round-off.
+
+The kernel keeps work arrays on the system: one ``CoupledSystem`` must not be evaluated from two threads at
+once (the service runs one simulation per worker process).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
 
+from . import _kernels
 from .contact import ContactParameters, creep_coefficients, hertz_force, saturate
 from .irregularity import TrackIrregularity
 from .track import TrackModel
@@ -116,6 +128,124 @@ class CoupledSystem:
         self._spring_rel = sp
         self.G = self.contact.hertz_constant
         self.wheel_offsets = self.vehicle.wheelset_offsets - self.vehicle.wheelset_offsets[0]
+        self.use_kernel = _kernels.HAVE_NUMBA and self.slices["vehicle"].start == 0
+        self._kernel_key: tuple | None = None
+        self._K_track: tuple[np.ndarray, np.ndarray] | None = None  # track stiffness, built on demand
+        self._K_chol: tuple | None | bool = False  # its Cholesky factor (False: not tried yet)
+        if self.use_kernel:
+            self._setup_kernel()
+
+    # ------------------------------------------------------------------ compiled kernel: constant data
+    def _setup_kernel(self) -> None:
+        """Flat constant arrays and work arrays for :func:`solver._kernels.coupled_forces` (built once)."""
+        tm, t = self.track, self.track.track
+        N, ns, nm, nf = tm.n, t.n_slabs, tm.n_slab_modes, tm.n_fasteners
+        nsf, n_sp = tm.n_slab_fasteners, len(self._spring_rel)
+        nfs = nsf // ns
+        if nfs * ns != nsf or not np.array_equal(tm.fastener_slab, np.repeat(np.arange(ns), nfs)):
+            self.use_kernel = False  # the kernel assumes slab-major fasteners, the same number on every slab
+            return
+        S = self.slices
+        r, fpar, spar, c = t.rail, t.fasteners, t.springs, self.contact
+        rx, ry = self._spring_rel[:, 0], self._spring_rel[:, 1]
+        values = {
+            "speed": self.speed,
+            "x_front": self.x_front,
+            "rail_length": t.rail_length,
+            "half_foot_width": r.half_foot_width,
+            "centre_to_foot": r.centre_to_foot,
+            "centre_to_head": r.centre_to_head,
+            "pad_kv": fpar.vertical_stiffness,
+            "pad_cv": fpar.vertical_damping,
+            "pad_kl": fpar.lateral_stiffness,
+            "pad_cl": fpar.lateral_damping,
+            "spring_kv": spar.vertical_stiffness,
+            "spring_cv": spar.vertical_damping,
+            "spring_kh": spar.horizontal_stiffness,
+            "spring_ch": spar.horizontal_damping,
+            "hertz_G": self.G,
+            "conicity": c.conicity,
+            "wheel_radius": c.wheel_radius,
+            "a0": self.vehicle.params.a0,
+            "contact_angle": c.contact_angle,
+            "friction": c.friction,
+            "flange_clearance": c.flange_clearance,
+            "flange_stiffness": c.flange_stiffness,
+            "creep_f11": c._creep_at_unit_load[0],
+            "creep_f22": c._creep_at_unit_load[1],
+            "creep_f23": c._creep_at_unit_load[2],
+            "creep_f33": c._creep_at_unit_load[3],
+            "sum_rx": rx.sum(),
+            "sum_r2": rx @ rx + ry @ ry,
+            "scale_v": tm.rail_scale[0],
+            "scale_l": tm.rail_scale[1],
+            "scale_t": tm.rail_scale[2],
+        }
+        phi_all = np.vstack([self._phi_pad, self._phi_spring])  # (nfs·4 + n_sp, n_m)
+        veh = self.vehicle
+        header = {
+            "rv0": S["rail_v"].start,
+            "slab0": S["slab"].start,
+            "lat0": S["slab_lat"].start,
+            "N": N,
+            "ns": ns,
+            "nm": nm,
+            "nf": nf,
+            "nsf": nsf,
+            "nfs": nfs,
+            "n_sp": n_sp,
+            "creep_rail_velocity": int(c.creep_rail_velocity),
+            "ncol": len(phi_all),
+        }
+        floats = {
+            "fp": [float(values[name]) for name in _kernels.FP_NAMES],
+            "wavenumber": tm.wavenumber,
+            "rail_omega2": tm.rail_omega2.repeat(2, axis=0),
+            "rail_zeta2w": self._rail_zeta2w.repeat(2, axis=0),
+            "phiT": phi_all.T,
+            "phi_all": phi_all,
+            "slab_omega2": tm.slab_omega**2,
+            "zeta_omega2": self._zeta_omega2 * np.ones(nm),
+            "x_rel_f": self._x_rel_f,
+            "wheel_offsets": self.wheel_offsets,
+            "wheel_map": self._wheel_map,
+            "Kv": veh.K,
+            "Cv": veh.C,
+            "gravity": veh.gravity,
+        }
+        ints = {"k_of_f": tm.fastener_slab, "dof_y": self._dof_w["Y"], "dof_yaw": self._dof_w["yaw"]}
+        ints["dof_pitch"] = self._dof_w["pitch"]
+        self._ci, self._cf, self._w = _kernels.pack(header, floats, ints, tm.fastener_sine)
+        self._fp = self._cf[: len(_kernels.FP_NAMES)]  # a view: speed and x_front are refreshed in place
+        self._kout = _kernels.unpack(self._ci, self._w)
+        self._kernel_key = None
+
+    def _kernel_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(ci, cf, irr, w)`` for the kernel; refreshed if speed, x_front or the irregularity change."""
+        irr = self.irregularity
+        key = (float(self.speed), float(self.x_front))
+        if self._kernel_key is None or self._kernel_key[0] is not irr or self._kernel_key[1] != key:
+            self._fp[_kernels.FP_NAMES.index("speed")] = self.speed
+            self._fp[_kernels.FP_NAMES.index("x_front")] = self.x_front
+            profile = np.ascontiguousarray(np.stack([irr.x, irr.z_left, irr.z_right, irr.y_left, irr.y_right]))
+            self._kargs = (self._ci, self._cf, profile.astype(float), self._w)
+            self._kernel_key = (irr, key)
+        return self._kargs
+
+    def _kernel_usable(self) -> bool:
+        # The kernel interpolates the profile itself, as TrackIrregularity.at / slope_at do.
+        return (
+            self.use_kernel
+            and type(self.irregularity).at is TrackIrregularity.at
+            and (type(self.irregularity).slope_at is TrackIrregularity.slope_at)
+        )
+
+    def _fill_state(self, state: ContactState) -> None:
+        """Copies of the kernel's contact outputs into ``state`` (so that a caller may keep them)."""
+        o = self._kout
+        state.vertical, state.lateral, state.approach = o["P"].copy(), o["Q"].copy(), o["DZ"].copy()
+        state.pad_vertical, state.pad_lateral = o["pad_v"].copy(), o["pad_l"].copy()
+        state.spring_vertical = o["spring_v"].copy()
 
     # ------------------------------------------------------------------ geometry in time
     def wheelset_x(self, t: float) -> np.ndarray:
@@ -124,7 +254,25 @@ class CoupledSystem:
 
     # ------------------------------------------------------------------ forces
     def forces(self, X: np.ndarray, V: np.ndarray, t: float, state: ContactState | None = None) -> np.ndarray:
-        """Generalised forces (n_dof,) at state (X, V) and time t; fills ``state`` if given."""
+        """Generalised forces (n_dof,) at state (X, V) and time t; fills ``state`` if given.
+
+        Returns a new array; ``state`` receives new arrays too.  Uses the compiled kernel when available,
+        else :meth:`forces_reference` (the same numbers to round-off).
+        """
+        if not self._kernel_usable():
+            return self.forces_reference(X, V, t, state)
+        F = np.empty(self.n_dof)
+        X = np.ascontiguousarray(X, dtype=float)
+        V = np.ascontiguousarray(V, dtype=float)
+        if X.shape != F.shape or V.shape != F.shape:  # the kernel does not check its indices
+            raise ValueError(f"X and V must have shape ({self.n_dof},), got {X.shape} and {V.shape}")
+        _kernels.coupled_forces(X, V, float(t), F, *self._kernel_args())
+        if state is not None:
+            self._fill_state(state)
+        return F
+
+    def forces_reference(self, X: np.ndarray, V: np.ndarray, t: float, state: ContactState | None = None) -> np.ndarray:
+        """:meth:`forces` in plain NumPy: the reference implementation of the compiled kernel."""
         tm, trk = self.track, self.track.track
         N, ns, nm = tm.n, trk.n_slabs, tm.n_slab_modes
         S = self.slices
@@ -244,7 +392,52 @@ class CoupledSystem:
 
     # ------------------------------------------------------------------ linearisation
     def jacobian(self, X: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """``−∂F/∂X`` at (X, V = 0) by forward differences (the stiffness of the linearised system)."""
+        """``−∂F/∂X`` at (X, V = 0): the stiffness of the linearised system, (n_dof, n_dof).
+
+        The track is linear: its block is the constant track stiffness (:meth:`track_stiffness_matrix`,
+        unit steps, once per system).  Only the vehicle DOFs and the rail heads under the wheels enter
+        the nonlinear contact, the latter through 16 coordinates (vertical and lateral rail-head motion at
+        the 8 wheels, ``B X``): forward differences (step 1e-9 m) on the 35 vehicle DOFs and along 16 rail
+        directions ``D = B⁺`` that each move one of them give the rest, ``J_c = (J D − J_track D) B``.
+        The result equals :meth:`jacobian_reference` (forward differences on every DOF) up to the
+        differencing error.
+        """
+        if not self._kernel_usable():
+            return self.jacobian_reference(X, t)
+        return self._jacobian_parts(X, t)[0]
+
+    def _jacobian_parts(self, X: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+        """:meth:`jacobian` and its contact part: ``J``, ``J_c D`` (n, 16), ``B`` (16, n) and the rail DOF range."""
+        n, h = self.n_dof, 1e-9  # m or modal units: far below the Hertz approach (~1e-4 m)
+        X = np.array(X, dtype=float)
+        if X.shape != (n,):  # the kernel does not check its indices
+            raise ValueError(f"X must have shape ({n},), got {X.shape}")
+        V, F0, F = np.zeros(n), np.empty(n), np.empty(n)
+        args = self._kernel_args()
+        _kernels.coupled_forces(X, V, float(t), F0, *args)
+        K_t, tr = self.track_stiffness_matrix()
+        t0 = tr[0]
+        J = np.zeros((n, n))
+        J[t0:, t0:] = K_t
+        veh = np.arange(self.slices["vehicle"].start, self.slices["vehicle"].stop, dtype=np.int64)
+        JT_veh = np.empty((len(veh), n))  # rows: the vehicle columns of J
+        _kernels.fd_columns(X, V, float(t), veh, h, F0, JT_veh, F, *args)
+        J[:, veh] = JT_veh.T
+        B, r0, r1 = self._rail_head_map(t)
+        D = np.linalg.pinv(B[:, r0:r1])  # (rail DOFs, 16)
+        JcD = np.empty((n, len(B)))
+        Xk = np.empty(n)
+        for k in range(len(B)):
+            np.copyto(Xk, X)
+            Xk[r0:r1] += h * D[:, k]
+            _kernels.coupled_forces(Xk, V, float(t), F, *args)
+            JcD[:, k] = -(F - F0) / h  # J d_k ...
+        JcD[t0:] -= K_t[:, r0 - t0 : r1 - t0] @ D  # ... less the linear track part: J_c d_k
+        J[:, r0:r1] += JcD @ B[:, r0:r1]  # J_c[:, rails] = (J_c D) B
+        return J, JcD, B, r0, r1
+
+    def jacobian_reference(self, X: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """:meth:`jacobian` by forward differences of :meth:`forces` on every DOF (the reference)."""
         V = np.zeros_like(X)
         J = np.empty((self.n_dof, self.n_dof))
         h = np.full_like(X, 1e-9)  # m or modal units: far below the Hertz approach (~1e-4 m)
@@ -255,9 +448,46 @@ class CoupledSystem:
             J[:, j] = -(self.forces(X + e, V, t) - f0) / h[j]
         return J
 
+    def _rail_head_map(self, t: float) -> tuple[np.ndarray, int, int]:
+        """``B`` (16, n_dof): rail-head vertical then lateral displacement at the 8 wheels; the rail DOF range."""
+        tm, S = self.track, self.slices
+        N, h_r = tm.n, tm.track.rail.centre_to_head
+        s = tm.rail_sine(self.wheelset_x(t))  # (4, N), zero off the rails
+        B = np.zeros((16, self.n_dof))
+        for j in range(4):
+            for i in range(2):
+                row = 2 * j + i
+                v0, l0, t0 = (S[name].start + i * N for name in ("rail_v", "rail_l", "rail_t"))
+                B[row, v0 : v0 + N] = tm.rail_scale[0] * s[j]
+                B[8 + row, l0 : l0 + N] = tm.rail_scale[1] * s[j]
+                B[8 + row, t0 : t0 + N] = h_r * tm.rail_scale[2] * s[j]
+        return B, S["rail_v"].start, S["rail_t"].stop
+
+    def track_stiffness_matrix(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness of the track DOFs with the car off the rails, and their indices (cached; do not modify).
+
+        As :func:`track_stiffness` of the same track, whatever the car's position.
+        """
+        if self._K_track is None:
+            parked = replace(self, x_front=-1.0)  # every wheelset at x < 0: no wheel on the rails
+            self._K_track = track_stiffness(parked)
+        return self._K_track
+
+    def _track_cholesky(self) -> tuple | None:
+        """Cholesky factor of the track stiffness (cached), or None if it is not symmetric positive definite."""
+        if self._K_chol is False:
+            K_t, _ = self.track_stiffness_matrix()
+            self._K_chol = None
+            if np.abs(K_t - K_t.T).max() <= 1e-10 * np.abs(K_t).max():
+                try:
+                    self._K_chol = scipy.linalg.cho_factor(K_t, check_finite=False)
+                except np.linalg.LinAlgError:
+                    pass
+        return self._K_chol
+
 
 def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9, max_iter: int = 60) -> np.ndarray:
-    """State X with ``F(X, 0, t) = 0``: the whole system at rest under gravity (Newton, FD Jacobian)."""
+    """State X with ``F(X, 0, t) = 0``: the whole system at rest under gravity (chord Newton, see :meth:`jacobian`)."""
     X = np.zeros(system.n_dof)
     veh = system.vehicle
     S = system.slices
@@ -269,13 +499,11 @@ def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9,
         X[veh.dof(f"wheelset{j + 1}", "Z")] += 0.5 * (irr.z_left[j] + irr.z_right[j])
         X[veh.dof(f"wheelset{j + 1}", "roll")] += (irr.z_right[j] - irr.z_left[j]) / (2 * veh.params.a0)
     scale = np.abs(system.vehicle.gravity).max()
-    J = system.jacobian(X, t)
-    # DOFs without static stiffness (the wheelsets' spin perturbation, held only by creep, a velocity
-    # effect) stay at zero; their small creep torque is balanced within the first steps of a run.
-    active = np.abs(np.diag(J)) > 0
     # Chord iterations (one factorised Jacobian): the only nonlinearity is the contact, mild near the
     # Hertz deflection of the start guess; refresh the Jacobian if convergence stalls.
-    lu = scipy.linalg.lu_factor(J[np.ix_(active, active)])
+    # DOFs without static stiffness (the wheelsets' spin perturbation, held only by creep, a velocity
+    # effect) stay at zero; their small creep torque is balanced within the first steps of a run.
+    solve, active = _linearised_solver(system, X, t)
     previous = np.inf
     for _ in range(max_iter):
         F = system.forces(X, np.zeros_like(X), t)
@@ -283,10 +511,55 @@ def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9,
         if residual < tol * scale:
             return X
         if residual > 0.5 * previous:
-            lu = scipy.linalg.lu_factor(system.jacobian(X, t)[np.ix_(active, active)])
+            solve, active = _linearised_solver(system, X, t, active)
         previous = residual
-        X[active] += scipy.linalg.lu_solve(lu, F[active])
+        X[active] += solve(F[active])
     raise RuntimeError(f"static equilibrium did not converge: residual {np.abs(F).max():.3g} N")
+
+
+def _linearised_solver(
+    system: CoupledSystem, X: np.ndarray, t: float, active: np.ndarray | None = None
+) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray]:
+    """``r ↦ J⁻¹ r`` on the active DOFs (non-zero diagonal of ``J``, unless given), and those DOFs.
+
+    With the compiled kernel, ``J = [[J_vv, J_vt], [J_tv, K_t + U W]]`` (vehicle v, track t): the track
+    stiffness ``K_t`` is constant (Cholesky factor once per system) and the contact adds the rank-16 term
+    ``U W``; Woodbury's identity and a Schur complement on the vehicle DOFs then need only solves with
+    ``K_t`` and small dense systems.  Otherwise: LU of the dense ``J``.
+    """
+    chol = system._track_cholesky() if isinstance(system, CoupledSystem) and system._kernel_usable() else None
+    if chol is None:
+        J = system.jacobian(X, t)
+        active = np.abs(np.diag(J)) > 0 if active is None else active
+        lu = scipy.linalg.lu_factor(J[np.ix_(active, active)])
+        return (lambda r: scipy.linalg.lu_solve(lu, r)), active
+    J, JcD, B, r0, r1 = system._jacobian_parts(X, t)
+    t0 = system.slices["rail_v"].start
+    active = np.abs(np.diag(J)) > 0 if active is None else active
+    if not active[t0:].all():  # a track DOF without stiffness: the dense route handles it
+        lu = scipy.linalg.lu_factor(J[np.ix_(active, active)])
+        return (lambda r: scipy.linalg.lu_solve(lu, r)), active
+    a = np.flatnonzero(active[:t0])  # active vehicle DOFs
+    U, W = JcD[t0:], B[:, t0:]  # J_tt = K_t + U W
+    KiU = scipy.linalg.cho_solve(chol, U, check_finite=False)
+    cap = scipy.linalg.lu_factor(np.eye(len(W)) + W @ KiU)
+
+    def solve_tt(Y: np.ndarray) -> np.ndarray:
+        Z = scipy.linalg.cho_solve(chol, Y, check_finite=False)
+        return Z - KiU @ scipy.linalg.lu_solve(cap, W @ Z, check_finite=False)
+
+    J_at, J_ta = J[a, t0:], J[t0:, a]
+    Jtt_inv_ta = solve_tt(J_ta)
+    schur = scipy.linalg.lu_factor(J[np.ix_(a, a)] - J_at @ Jtt_inv_ta)
+    n_a = len(a)
+
+    def solve(r: np.ndarray) -> np.ndarray:
+        r_a, r_t = r[:n_a], r[n_a:]
+        y = solve_tt(r_t)
+        x_a = scipy.linalg.lu_solve(schur, r_a - J_at @ y, check_finite=False)
+        return np.concatenate([x_a, y - Jtt_inv_ta @ x_a])
+
+    return solve, active
 
 
 def zhai_integrate(
@@ -307,6 +580,8 @@ def zhai_integrate(
     Returns the final (X, V).
     """
     m = system.mass
+    if isinstance(system, CoupledSystem) and system._kernel_usable():
+        return _zhai_compiled(system, X0, dt, n_steps, record, record_every, progress, progress_every, psi, phi)
     X, V = X0.copy(), np.zeros_like(X0)
     state = ContactState()
     A = system.forces(X, V, 0.0, state) / m
@@ -325,6 +600,50 @@ def zhai_integrate(
     return X, V
 
 
+def _zhai_compiled(
+    system: CoupledSystem,
+    X0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    record: Callable[[int, np.ndarray, np.ndarray, np.ndarray, ContactState], None],
+    record_every: int,
+    progress: Callable[[float, str], None] | None,
+    progress_every: int,
+    psi: float,
+    phi: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`zhai_integrate` with the steps between two recorded samples (or progress reports) compiled.
+
+    ``record`` receives copies of X, V, A and fresh contact arrays, as from the plain loop.
+    """
+    m = np.ascontiguousarray(system.mass, dtype=float)
+    buf = np.zeros((5, system.n_dof))  # rows X, V, A, A_prev, F: updated in place by the kernel
+    X, V, A, A_prev, F = buf
+    if np.shape(X0) != X.shape or m.shape != X.shape:  # the kernel does not check its indices
+        raise ValueError(f"X0 and system.mass must have shape ({system.n_dof},), got {np.shape(X0)}, {m.shape}")
+    X[:] = X0
+    args = system._kernel_args()
+    _kernels.coupled_forces(X, V, 0.0, F, *args)
+    np.divide(F, m, out=A)
+    A_prev[:] = A
+    state = ContactState()
+    system._fill_state(state)
+    record(0, X.copy(), V.copy(), A.copy(), state)
+    k = 0
+    while k < n_steps:
+        k_last = min(n_steps, (k // record_every + 1) * record_every)
+        if progress is not None:
+            k_last = min(k_last, (k // progress_every + 1) * progress_every)
+        _kernels.zhai_run(buf, m, k + 1, k_last, float(dt), float(psi), float(phi), *args)
+        k = k_last
+        if k % record_every == 0:
+            system._fill_state(state)
+            record(k, X.copy(), V.copy(), A.copy(), state)
+        if progress is not None and k % progress_every == 0:
+            progress(k / n_steps, f"step {k} of {n_steps}")
+    return X.copy(), V.copy()
+
+
 def track_stiffness(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness matrix of the track DOFs (the car parked off the rails) and their indices.
 
@@ -334,6 +653,13 @@ def track_stiffness(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray]:
     tr = np.arange(S["rail_v"].start, system.n_dof)
     X = np.zeros(system.n_dof)
     V = np.zeros_like(X)
+    if isinstance(system, CoupledSystem) and system._kernel_usable():
+        F0, F = np.empty_like(X), np.empty_like(X)
+        args = system._kernel_args()
+        _kernels.coupled_forces(X, V, 0.0, F0, *args)
+        KT = np.empty((len(tr), system.n_dof))  # row col = column col of K, all DOFs
+        _kernels.fd_columns(X, V, 0.0, tr.astype(np.int64), 1.0, F0, KT, F, *args)
+        return np.ascontiguousarray(KT[:, tr].T), tr
     f0 = system.forces(X, V, 0.0)
     K = np.empty((len(tr), len(tr)))
     for col, j in enumerate(tr):

@@ -2,11 +2,21 @@
 
 This is the one entry point the CLI and the job worker call (``run(kind, request, progress)``); it
 knows nothing of HTTP, queues or databases.  ``progress(fraction, message)`` is called at stage
-boundaries; a caller that wants to cancel raises from inside it and the exception propagates.
+boundaries (and every 500 time steps by the time-domain scenarios); a caller that wants to cancel
+raises from inside it and the exception propagates.
+
+Time-domain scenarios (``simulation``, ``impact_test``) also produce large arrays (time series, full
+FRFs): their ``Scenario.series_runner`` returns ``(result, arrays)``, where ``result`` is the small JSON
+result and ``arrays`` maps array names to float arrays (``time`` 1-D; each signal channel-major,
+``(n_channels, n_samples)``); the result records every array's shape under ``"arrays"``.
+``run_with_series`` gives both; ``run`` only the JSON.  The worker stores the arrays with
+``app.arrays``; ``cvfst simulate --series out.npz`` saves them.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -15,11 +25,42 @@ import numpy as np
 from pydantic import BaseModel
 
 from . import __version__
+from .impact import HalfSine, SampledForce, hammer_test
+from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
-from .schemas import ModalAnalysisRequest, ModalAnalysisResult
+from .schemas import (
+    ImpactTestRequest,
+    ImpactTestResult,
+    ModalAnalysisRequest,
+    ModalAnalysisResult,
+    ProfileIrregularityModel,
+    RandomIrregularityModel,
+    SimulationRequest,
+    SimulationRunResult,
+    TrackSpec,
+    simulation_channel_count,
+)
+from .simulation import Signal, car_placement, simulate
 from .slab import SpringSupport
+from .track import TrackModel
+from .vehicle import Vehicle
 
-__all__ = ["SCENARIOS", "Progress", "Scenario", "estimate_cost", "run", "run_modal_analysis"]
+__all__ = [
+    "SCENARIOS",
+    "Arrays",
+    "Progress",
+    "Scenario",
+    "estimate_cost",
+    "estimate_impact_cost",
+    "estimate_simulation_cost",
+    "run",
+    "run_impact_test",
+    "run_modal_analysis",
+    "run_simulation",
+    "run_with_series",
+]
+
+Arrays = dict[str, np.ndarray]
 
 Progress = Callable[[float, str], None]
 
@@ -132,18 +173,304 @@ def estimate_modal_cost(request: ModalAnalysisRequest) -> dict[str, float]:
     return {"unknowns": float(dof), "seconds": float(seconds)}
 
 
+# --------------------------------------------------------------------------------------------------
+# Time-domain scenarios: a car over the track, and the hammer impact test
+
+# Cost model of one time step of the coupled model (one core, one BLAS thread), calibrated on this
+# project's development machine (2-core x86-64 VM, NumPy/OpenBLAS, the Numba force kernel of
+# solver/_kernels.py) by timing runs of ``run_simulation`` pinned to one core (``taskset -c 0``,
+# OPENBLAS_NUM_THREADS=1), 2500-5000 steps each, kernel cache warm:
+#
+#   track                     DOFs   rail modes N   µs per step   model
+#   3 slabs, 300 Hz cut-off    464        62            23          25
+#   8 slabs, 1000 Hz          1251       132            40-47       60
+#   20 slabs, 1000 Hz         2895       300           249         249
+#   20 slabs, 2000 Hz         3935       300           218         249
+#
+# The step is dominated by the products of the rail modes with the fastener and wheel positions
+# (n_fasteners × N, with n_fasteners ≈ N): it grows as N², not linearly with the DOFs (a model linear in
+# the DOFs under-predicts a 20-slab track threefold).  Model: STEP_BASE + STEP_PER_RAIL_MODE2 × N².
+# The static equilibrium evaluates the forces once per DOF (its Jacobian) and LU-factorises it
+# ((2/3) DOFs³ flops at ~1e10 flop/s: 2.3 s measured for 2895 DOFs, 4.9 s for 3935).
+# Re-calibrate when solver/dynamics.py changes (bench/simulation.py prints the per-step cost).
+STEP_BASE_S = 15e-6
+STEP_PER_RAIL_MODE2_S = 2.6e-9
+LU_FLOP_S = 1e-10
+SETUP_BASE_S = 0.5  # modal analysis of the slab, kernel (JIT cache) load, placement
+# The bare slab of a hammer test: a dense (n_m × n_m) update per step (pure NumPy, ~25 µs for 51 modes).
+BARE_STEP_BASE_S = 25e-6
+BARE_STEP_PER_MODE2_S = 2e-9
+
+
+def _slab_modes_estimate(track: TrackSpec) -> int:
+    """Slab modes kept below the cut-off, from the plate's asymptotic modal density (no modal analysis).
+
+    ``N(ω) ≈ A ω / (4π) · sqrt(ρh / D)`` for a thin plate; free edges and shear deformation put about
+    twice as many modes below a given frequency (checked on the reference slab: 17 at 300 Hz, 51 at
+    1000 Hz, against 16 and 51 by this estimate), plus the three rigid modes.
+    """
+    s = track.slab
+    D = s.youngs_modulus * s.thickness**3 / (12 * (1 - s.poisson_ratio**2))
+    density = s.length * s.width / (4 * np.pi) * math.sqrt(s.density * s.thickness / D)
+    return int(min(3 + 2 * density * 2 * np.pi * track.slab_cutoff_hz, 1500))
+
+
+def _track_dofs(track: TrackSpec) -> dict[str, int]:
+    n_rail = math.ceil(track.rail_length / track.fasteners.pitch)
+    n_slab = _slab_modes_estimate(track)
+    dofs = 35 + 6 * n_rail + track.n_slabs * (n_slab + 2)
+    return {"degrees_of_freedom": dofs, "rail_modes": n_rail, "slab_modes": n_slab}
+
+
+def _step_seconds(rail_modes: int) -> float:
+    return STEP_BASE_S + STEP_PER_RAIL_MODE2_S * rail_modes**2
+
+
+def estimate_simulation_cost(request: SimulationRequest) -> dict[str, float]:
+    """Seconds on one core: set-up (modal analysis, irregularity, static equilibrium) + steps × per-step cost."""
+    sizes = _track_dofs(request.track)
+    dofs = sizes["degrees_of_freedom"]
+    steps = request.steps
+    per_step = _step_seconds(sizes["rail_modes"])
+    setup = SETUP_BASE_S + dofs * per_step + LU_FLOP_S * (2 / 3) * dofs**3
+    irr = request.irregularity
+    if isinstance(irr, RandomIrregularityModel):
+        setup += 2e-7 * (request.track.rail_length / irr.dx) * (6 if irr.short_wave else 4)
+    n_out = steps // request.record_every + 1
+    n_points = len(request.observe.points) if request.observe.points else 3
+    values = n_out * simulation_channel_count(request.track, n_points)
+    seconds = setup + steps * per_step + 2e-8 * values  # storing the arrays (compression) included
+    return {
+        "seconds": float(seconds),
+        "steps": float(steps),
+        "degrees_of_freedom": float(dofs),
+        "rail_modes": float(sizes["rail_modes"]),
+        "per_step_s": float(per_step),
+        "setup_s": float(setup),
+        "recorded_values": float(values),
+    }
+
+
+def estimate_impact_cost(request: ImpactTestRequest) -> dict[str, float]:
+    """Seconds on one core of a hammer test: the bare slab (small dense system) or the mounted track."""
+    sizes = _track_dofs(request.track)
+    steps = request.steps
+    if request.mounted:
+        dofs = sizes["degrees_of_freedom"]
+        per_step = _step_seconds(sizes["rail_modes"])
+    else:
+        dofs = sizes["slab_modes"]
+        per_step = BARE_STEP_BASE_S + BARE_STEP_PER_MODE2_S * dofs**2
+    n_out = steps // request.record_every + 1
+    seconds = SETUP_BASE_S + steps * per_step + 1e-6 * n_out * len(request.response_points or [0])  # + FRF FFTs
+    return {"seconds": float(seconds), "steps": float(steps), "degrees_of_freedom": float(dofs), "per_step_s": per_step}
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars and arrays to JSON-ready Python values."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _signals(signals: dict[str, Signal], arrays: Arrays) -> dict[str, Any]:
+    """JSON summaries of the signals; their data go into ``arrays`` channel-major, (n_channels, n_samples)."""
+    out = {}
+    for name, sig in signals.items():
+        data = np.ascontiguousarray(np.asarray(sig.data, dtype=float).T)
+        arrays[name] = data
+        out[name] = {
+            "unit": sig.unit,
+            "channels": list(sig.channels),
+            "stats": sig.stats(),
+            "array": name,
+            "shape": list(data.shape),
+        }
+    return out
+
+
+def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, dict[str, Any]]:
+    if isinstance(model, RandomIrregularityModel):
+        irr = random_irregularity(
+            length,
+            model.dx,
+            class_=model.track_class,
+            short_wave=model.short_wave,
+            seed=model.seed,
+            wavelength_range=model.wavelength_range,
+            short_wave_range=model.short_wave_range,
+        )
+        info = {"type": "random", "class": model.track_class, "short_wave": model.short_wave, "seed": model.seed}
+        info |= {"dx_m": model.dx, "samples": int(irr.x.size)}
+    elif isinstance(model, ProfileIrregularityModel):
+        zeros = np.zeros(len(model.x))
+        irr = profile_irregularity(
+            model.x,
+            model.z_left,
+            model.z_right,
+            zeros if model.y_left is None else model.y_left,
+            zeros if model.y_right is None else model.y_right,
+        )
+        info = {"type": "profile", "samples": int(irr.x.size)}
+    else:
+        return None, {"type": "none"}
+    info |= {
+        "length_m": irr.length,
+        "rms_z_left_m": float(np.sqrt(np.mean(irr.z_left**2))),
+        "rms_z_right_m": float(np.sqrt(np.mean(irr.z_right**2))),
+        "rms_y_left_m": float(np.sqrt(np.mean(irr.y_left**2))),
+        "rms_y_right_m": float(np.sqrt(np.mean(irr.y_right**2))),
+        "note": "before the run the profile is zeroed up to the rear wheelset and faded in over 5 m",
+    }
+    return irr, info
+
+
+def run_simulation_with_series(request: SimulationRequest, progress: Progress = _no_progress) -> tuple[dict, Arrays]:
+    """Run a simulation request: the JSON result (:class:`SimulationRunResult`) and the time series."""
+    t0 = time.perf_counter()
+    progress(0.0, f"{request.theory} slab modal analysis")
+    track = request.track.to_track(request.theory, request.method)
+    tm = TrackModel(track)
+    vehicle = Vehicle(request.vehicle.to_parameters())
+    place = car_placement(track, vehicle, request.speed, request.duration, request.observe.slab)
+    progress(0.0, "track irregularity")
+    irr, irr_info = _irregularity(request.irregularity, place.x_front_end + 1.0)
+    points = None if request.observe.points is None else np.asarray(request.observe.points, dtype=float)
+    t_prep = time.perf_counter() - t0
+    r = simulate(
+        vehicle,
+        tm,
+        request.speed,
+        irr,
+        time_step=request.time_step,
+        duration=request.duration,
+        observe_slab=request.observe.slab,
+        slab_points=points,
+        output_interval=request.resolved_output_interval,
+        progress=progress,
+        trace_memory=False,
+    )
+    arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
+    signals = _signals(r.signals, arrays)
+    timing = {k: float(r.timing[k]) for k in ("simulated_s", "steps", "real_time_factor")}
+    timing["setup_s"] = float(r.timing["setup_s"]) + t_prep
+    timing["wall_s"] = time.perf_counter() - t0
+    dt_out = request.record_every * request.time_step
+    result = {
+        "signals": signals,
+        "time": {"array": "time", "samples": int(r.time.size), "interval_s": dt_out},
+        "model": _plain({**r.model, "speed": request.speed, "time_step": request.time_step, "vehicle_dof": 35}),
+        "timing": timing,
+        "irregularity": _plain(irr_info),
+        "arrays": {name: list(a.shape) for name, a in arrays.items()},
+        "units": {"time": "s", "force": "N", "displacement": "m (z positive down)", "acceleration": "m/s^2"},
+        "solver_version": __version__,
+    }
+    progress(1.0, "done")
+    return SimulationRunResult.model_validate(result).model_dump(mode="json"), arrays
+
+
+def run_simulation(request: SimulationRequest, progress: Progress = _no_progress) -> dict[str, Any]:
+    return run_simulation_with_series(request, progress)[0]
+
+
+def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress = _no_progress) -> tuple[dict, Arrays]:
+    """Run a hammer test request: the JSON result (:class:`ImpactTestResult`) and the full series and FRFs."""
+    t0 = time.perf_counter()
+    progress(0.0, f"{request.theory} slab modal analysis")
+    tm = TrackModel(request.track.to_track(request.theory, request.method))
+    p = request.pulse
+    pulse = HalfSine(p.peak, p.duration) if p.type == "half_sine" else SampledForce(np.asarray(p.t), np.asarray(p.f))
+    responses = None if request.response_points is None else np.asarray(request.response_points, dtype=float)
+    r = hammer_test(
+        tm,
+        request.resolved_point(),
+        responses,
+        pulse,
+        slab=request.slab,
+        mounted=request.mounted,
+        duration=request.duration,
+        time_step=request.time_step,
+        output_interval=request.record_every * request.time_step,
+        progress=progress,
+    )
+    arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
+    signals = _signals(r.signals, arrays)
+    labels = list(r.frf)
+    freq = np.asarray(r.frf[labels[0]]["frequency_hz"], dtype=float)
+    arrays["frf_frequency_hz"] = freq
+    arrays["frf_magnitude"] = np.array([r.frf[k]["magnitude"] for k in labels], dtype=float)
+    arrays["frf_phase_rad"] = np.array([r.frf[k]["phase_rad"] for k in labels], dtype=float)
+    band = np.flatnonzero(freq <= request.frf_max_hz)
+    step = max(1, math.ceil(band.size / 2000))
+    keep = band[::step]
+    frf = {
+        label: {
+            "frequency_hz": freq[keep].tolist(),
+            "magnitude": arrays["frf_magnitude"][j, keep].tolist(),
+            "phase_rad": arrays["frf_phase_rad"][j, keep].tolist(),
+            "decimation": step,
+        }
+        for j, label in enumerate(labels)
+    }
+    result = {
+        "signals": signals,
+        "time": {"array": "time", "samples": int(r.time.size), "interval_s": request.record_every * request.time_step},
+        "frf": frf,
+        "model": _plain({**r.model, "time_step": request.time_step, "point": list(request.resolved_point())}),
+        "timing": {"simulated_s": request.duration, "steps": float(request.steps), "wall_s": time.perf_counter() - t0},
+        "arrays": {name: list(a.shape) for name, a in arrays.items()},
+        "units": {
+            "time": "s",
+            "force": "N",
+            "displacement": "m (z positive down)",
+            "acceleration": "m/s^2",
+            "frf": "accelerance, m/s^2 per N",
+        },  # fmt: skip
+        "solver_version": __version__,
+    }
+    progress(1.0, "done")
+    return ImpactTestResult.model_validate(result).model_dump(mode="json"), arrays
+
+
+def run_impact_test(request: ImpactTestRequest, progress: Progress = _no_progress) -> dict[str, Any]:
+    return run_impact_test_with_series(request, progress)[0]
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """A kind of job: its request model, its runner and its cost estimate."""
+    """A kind of job: its request model, its runner and its cost estimate.
+
+    ``series_runner``, when given, returns ``(result, arrays)``: the JSON result and the large float arrays
+    that belong to it (stored separately by the service); ``runner`` then returns the JSON part only.
+    """
 
     kind: str
     request_model: type[BaseModel]
     runner: Callable[[Any, Progress], dict[str, Any]]
     estimate: Callable[[Any], dict[str, float]]
+    series_runner: Callable[[Any, Progress], tuple[dict[str, Any], Arrays]] | None = None
+
+    def run_with_series(self, request: Any, progress: Progress = _no_progress) -> tuple[dict[str, Any], Arrays]:
+        if self.series_runner is not None:
+            return self.series_runner(request, progress)
+        return self.runner(request, progress), {}
 
 
 SCENARIOS: dict[str, Scenario] = {
     "modal_analysis": Scenario("modal_analysis", ModalAnalysisRequest, run_modal_analysis, estimate_modal_cost),
+    "simulation": Scenario(
+        "simulation", SimulationRequest, run_simulation, estimate_simulation_cost, run_simulation_with_series
+    ),
+    "impact_test": Scenario(
+        "impact_test", ImpactTestRequest, run_impact_test, estimate_impact_cost, run_impact_test_with_series
+    ),
 }
 
 
@@ -159,6 +486,15 @@ def run(kind: str, request: dict[str, Any] | BaseModel, progress: Progress = _no
     scenario = _scenario(kind)
     model = request if isinstance(request, BaseModel) else scenario.request_model.model_validate(request)
     return scenario.runner(model, progress)
+
+
+def run_with_series(
+    kind: str, request: dict[str, Any] | BaseModel, progress: Progress = _no_progress
+) -> tuple[dict[str, Any], Arrays]:
+    """As :func:`run`, plus the scenario's large arrays (empty for scenarios without any)."""
+    scenario = _scenario(kind)
+    model = request if isinstance(request, BaseModel) else scenario.request_model.model_validate(request)
+    return scenario.run_with_series(model, progress)
 
 
 def estimate_cost(kind: str, request: dict[str, Any] | BaseModel) -> dict[str, float]:

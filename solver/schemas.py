@@ -9,23 +9,50 @@ request that validates is a request the solver can run.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import math
+import re
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .beams import count_roots_below_cutoff, timoshenko_parameters
+from .impact import SampledForce
+from .irregularity import DEFAULT_SEED, profile_irregularity
 from .plate import default_terms
+from .simulation import car_placement, stability_estimate
 from .slab import Slab
+from .track import FastenerParameters, FloatingSlabTrack, RailParameters, SpringParameters
+from .vehicle import VehicleParameters
 
 __all__ = [
+    "FastenersModel",
+    "ImpactTestRequest",
+    "ImpactTestResult",
     "ModalAnalysisRequest",
     "ModalAnalysisResult",
     "ModeInfo",
     "ModeShapeGrid",
+    "RailModel",
+    "SimulationRequest",
+    "SimulationRunResult",
     "SlabModel",
     "SpringsModel",
     "Terms",
     "TheoryResult",
+    "TrackSpec",
+    "TrackSpringsModel",
+    "VehicleModel",
 ]
 
 MAX_TERMS = 40
@@ -269,5 +296,661 @@ class ModalAnalysisResult(BaseModel):
     )
     size_ratios: SizeRatios
     springs: SpringSummary | None = None
+    units: dict[str, str]
+    solver_version: str
+
+
+# --------------------------------------------------------------------------------------------------
+# Simulations (a car running over the track) and hammer impact tests
+#
+# Every track and vehicle field defaults from ``data/defaults.json`` (through the solver dataclasses
+# ``RailParameters``, ``FastenerParameters``, ``SpringParameters``, ``FloatingSlabTrack`` and the preset
+# ``VehicleParameters.preset("metro-b")``), so ``{"speed": 22.22}`` is a complete simulation request.
+# Validation is fast by design (no modal analysis): geometry, layouts, the car's placement, and the
+# explicit-step stability bound of :func:`solver.simulation.stability_estimate`.
+
+MAX_SLABS = 40
+MAX_PER_SLAB = 500  # fasteners per rail or springs per slab
+MAX_RAIL_MODES = 4000
+MAX_POINTS = 100
+MAX_OUTPUT_VALUES = 20_000_000  # recorded samples × channels of one run (160 MB of float64)
+
+_RAIL = RailParameters()
+_FASTENER = FastenerParameters()
+_SPRING = SpringParameters()
+_TRACK = FloatingSlabTrack()
+_VEHICLE = VehicleParameters.preset("metro-b")
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Point = tuple[float, float]
+
+
+def _invalid(loc: tuple[str | int, ...], reason: str) -> ValidationError:
+    """A validation error at ``loc`` (relative to the model whose validator raises it)."""
+    err = PydanticCustomError("value_error", "{reason}", {"reason": reason})
+    return ValidationError.from_exception_data("request", [InitErrorDetails(type=err, loc=loc, input=None)])
+
+
+def _preset_or_mapping(presets: tuple[str, ...], what: str):  # noqa: ANN202 - a validator
+    """Before-validator: a preset name becomes ``{}`` (all defaults = the preset), a mapping passes through."""
+
+    def convert(value: Any) -> Any:
+        if isinstance(value, str):
+            if value not in presets:
+                raise ValueError(f"unknown {what} preset {value!r}; known: {list(presets)} (or give the parameters)")
+            return {}
+        return value
+
+    return BeforeValidator(convert)
+
+
+def _preset_schema(preset: str):  # noqa: ANN202 - json_schema_extra callable
+    """Document ``"preset" | {...}`` in the JSON schema of a field validated as the parameter model."""
+
+    def extra(schema: dict[str, Any]) -> None:
+        ref = schema.pop("$ref", None)
+        options = schema.pop("allOf", None) or ([{"$ref": ref}] if ref else [])
+        schema["anyOf"] = [{"type": "string", "enum": [preset]}, *options]
+
+    return extra
+
+
+class RailModel(_Strict):
+    """A rail section (SI units); the defaults are the CHN60 rail (``defaults.json`` section ``rail``)."""
+
+    youngs_modulus: Positive = Field(_RAIL.youngs_modulus, description="Young's modulus E of the rail, Pa")
+    vertical_inertia: Positive = Field(_RAIL.vertical_inertia, description="I_y, bending in the vertical plane, m⁴")
+    lateral_inertia: Positive = Field(_RAIL.lateral_inertia, description="I_z, bending in the lateral plane, m⁴")
+    torsional_stiffness: Positive = Field(_RAIL.torsional_stiffness, description="G K, N·m²/rad")
+    density: Positive = Field(_RAIL.density, description="ρ_r, kg/m³")
+    polar_inertia: Positive = Field(_RAIL.polar_inertia, description="I_0, m⁴")
+    mass_per_length: Positive = Field(_RAIL.mass_per_length, description="m_r, kg/m")
+    centre_to_foot: Positive = Field(_RAIL.centre_to_foot, description="a_p, torsion centre to the pad, m")
+    centre_to_head: Positive = Field(_RAIL.centre_to_head, description="h_r, torsion centre to the rail head, m")
+    half_foot_width: Positive = Field(_RAIL.half_foot_width, description="b_p, lateral arm of the pad halves, m")
+    damping_ratio: float = Field(_RAIL.damping_ratio, ge=0, lt=1, description="Modal damping ratio of the rail modes")
+
+    def to_rail(self) -> RailParameters:
+        return RailParameters(**self.model_dump())
+
+
+class FastenersModel(_Strict):
+    """Rail pads (per fastener) and their layout on each slab: first at ``end_distance``, then every ``pitch``."""
+
+    vertical_stiffness: Positive = Field(_FASTENER.vertical_stiffness, description="k_p, N/m")
+    vertical_damping: NonNegative = Field(_FASTENER.vertical_damping, description="c_p, N·s/m")
+    lateral_stiffness: Positive = Field(_FASTENER.lateral_stiffness, description="k_pl, N/m")
+    lateral_damping: NonNegative = Field(_FASTENER.lateral_damping, description="c_pl, N·s/m")
+    end_distance: NonNegative = Field(_FASTENER.end_distance, description="Slab end to the first fastener, m")
+    pitch: float = Field(_FASTENER.pitch, ge=0.1, le=10.0, description="Fastener spacing, m")
+
+    def to_fasteners(self) -> FastenerParameters:
+        return FastenerParameters(**self.model_dump())
+
+
+class TrackSpringsModel(_Strict):
+    """Steel-spring isolators (per spring) under each slab: a layout rule, or explicit ``positions``."""
+
+    vertical_stiffness: Positive = Field(_SPRING.vertical_stiffness, description="k_ss, N/m")
+    vertical_damping: NonNegative = Field(_SPRING.vertical_damping, description="c_ss, N·s/m")
+    horizontal_stiffness: Positive = Field(
+        _SPRING.horizontal_stiffness,
+        description="Horizontal stiffness (x and y), holds the rigid lateral slab motion, N/m",
+    )
+    horizontal_damping: NonNegative = Field(_SPRING.horizontal_damping, description="Horizontal damping, N·s/m")
+    end_distance: NonNegative = Field(_SPRING.end_distance, description="Layout rule: slab end to the first row, m")
+    pitch: float = Field(_SPRING.pitch, ge=0.1, le=20.0, description="Layout rule: spacing of the rows along x, m")
+    lateral_offsets: list[float] = Field(
+        list(_SPRING.lateral_offsets),
+        min_length=1,
+        max_length=20,
+        description="Layout rule: lateral offsets of the springs of a row from the slab centreline, m",
+    )
+    positions: list[Point] | None = Field(
+        None,
+        min_length=1,
+        max_length=MAX_PER_SLAB,
+        description="Explicit spring positions (x, y) in slab coordinates, m; overrides the layout rule",
+        examples=[[[0.63, 0.495], [0.63, 2.655]]],
+    )
+
+    def to_springs(self) -> SpringParameters:
+        d = self.model_dump()
+        d["lateral_offsets"] = tuple(d["lateral_offsets"])
+        d["positions"] = None if self.positions is None else tuple(tuple(p) for p in self.positions)
+        return SpringParameters(**d)
+
+
+def _layout_count(length: float, end_distance: float, pitch: float) -> int:
+    """Number of positions of :func:`solver.track.layout_positions`, without building them."""
+    return int(math.floor((length - 2 * end_distance) / pitch + 1e-9)) + 1
+
+
+class TrackSpec(_Strict):
+    """The floating slab track: ``n_slabs`` slabs separated by ``joint_gap``, continuous rails on fasteners,
+    steel springs under each slab, and ``approach_length`` of rail on a rigid base at both ends."""
+
+    slab: SlabModel = Field(default_factory=SlabModel, description="Every slab of the track (as in modal analyses)")
+    n_slabs: int = Field(_TRACK.n_slabs, ge=1, le=MAX_SLABS, description="Number of consecutive floating slabs")
+    joint_gap: float = Field(_TRACK.joint_gap, ge=0, le=1.0, description="Gap between consecutive slabs, m")
+    fasteners: FastenersModel = Field(default_factory=FastenersModel)
+    springs: TrackSpringsModel = Field(default_factory=TrackSpringsModel)
+    rail: Annotated[RailModel, _preset_or_mapping(("CHN60",), "rail")] = Field(
+        default_factory=RailModel,
+        description="'CHN60' or the rail section's parameters (missing ones default to CHN60)",
+        json_schema_extra=_preset_schema("CHN60"),
+    )
+    slab_cutoff_hz: float = Field(
+        _TRACK.slab_cutoff_hz,
+        gt=0,
+        le=10_000,
+        description="Slab modes kept: the three rigid ones and the flexural modes below this frequency, Hz",
+    )
+    approach_length: float = Field(
+        _TRACK.approach_length,
+        ge=0,
+        le=100,
+        description="Rail on fasteners on a rigid base before and after the slabs, m",
+    )
+
+    @model_validator(mode="after")
+    def _fits(self) -> TrackSpec:
+        s, f, sp = self.slab, self.fasteners, self.springs
+        if s.length > 100 or s.width > 20:
+            raise _invalid(("slab",), f"slab {s.length:g} m × {s.width:g} m: a floating slab is at most 100 m × 20 m")
+        for o in _TRACK.rail_offsets:
+            if not 0 < s.width / 2 + o < s.width:
+                raise _invalid(
+                    ("slab", "width"),
+                    f"the rails lie {abs(o):g} m from the centreline: width must exceed {2 * abs(o):g} m",
+                )
+        if 2 * f.end_distance > s.length:
+            raise _invalid(
+                ("fasteners", "end_distance"),
+                f"{f.end_distance:g} m from both ends does not fit a slab {s.length:g} m long",
+            )
+        if _layout_count(s.length, f.end_distance, f.pitch) > MAX_PER_SLAB:
+            raise _invalid(("fasteners", "pitch"), f"more than {MAX_PER_SLAB} fasteners per rail on one slab")
+        if sp.positions is not None:
+            for i, (x, y) in enumerate(sp.positions):
+                if not (0.0 <= x <= s.length and 0.0 <= y <= s.width):
+                    raise _invalid(
+                        ("springs", "positions", i),
+                        f"({x:g}, {y:g}) m lies outside the slab 0 ≤ x ≤ {s.length:g}, 0 ≤ y ≤ {s.width:g}",
+                    )
+        else:
+            if 2 * sp.end_distance > s.length:
+                raise _invalid(
+                    ("springs", "end_distance"),
+                    f"{sp.end_distance:g} m from both ends does not fit a slab {s.length:g} m long",
+                )
+            if _layout_count(s.length, sp.end_distance, sp.pitch) * len(sp.lateral_offsets) > MAX_PER_SLAB:
+                raise _invalid(("springs", "pitch"), f"more than {MAX_PER_SLAB} springs under one slab")
+            for i, o in enumerate(sp.lateral_offsets):
+                if not 0.0 <= s.width / 2 + o <= s.width:
+                    raise _invalid(
+                        ("springs", "lateral_offsets", i),
+                        f"offset {o:g} m puts a spring outside the slab width {s.width:g} m",
+                    )
+        n_rail = math.ceil(self.rail_length / f.pitch)
+        if n_rail > MAX_RAIL_MODES:
+            raise _invalid(
+                ("n_slabs",),
+                f"the rails ({self.rail_length:.1f} m) would need {n_rail} modes per direction; "
+                f"at most {MAX_RAIL_MODES}",
+            )
+        return self
+
+    @property
+    def rail_length(self) -> float:
+        return self.n_slabs * (self.slab.length + self.joint_gap) - self.joint_gap + 2 * self.approach_length
+
+    def to_track(self, theory: str = "mindlin", method: str = "coupled") -> FloatingSlabTrack:
+        return FloatingSlabTrack(
+            slab=self.slab.to_slab(),
+            n_slabs=self.n_slabs,
+            joint_gap=self.joint_gap,
+            rail=self.rail.to_rail(),
+            fasteners=self.fasteners.to_fasteners(),
+            springs=self.springs.to_springs(),
+            theory=theory,
+            method=method,
+            slab_cutoff_hz=self.slab_cutoff_hz,
+            approach_length=self.approach_length,
+        )
+
+
+def _vehicle_unit(name: str) -> str:
+    if name in ("Mc", "Mt", "Mw"):
+        return "kg"
+    if name.startswith("J"):
+        return "kg·m²"
+    if name.startswith("K"):
+        return "N/m"
+    if name.startswith("C"):
+        return "N·s/m"
+    return "m"
+
+
+_VEHICLE_DESCRIPTIONS = {
+    "Mc": "car body mass", "Mt": "bogie frame mass", "Mw": "wheelset mass",
+    "Kp": "primary suspension stiffness per axle box", "Cp": "primary suspension damping per axle box",
+    "Ks": "secondary suspension (air spring) stiffness", "Cs": "secondary suspension (air spring) damping",
+    "Lc": "half bogie-centre distance", "Lt": "half wheelbase", "R0": "nominal rolling radius",
+    "dw": "lateral half spacing of the axle boxes", "ds": "lateral half spacing of the air springs",
+    "Hcb": "car-body CG above the air springs", "Hbt": "air springs above the bogie CG",
+    "Htw": "bogie CG above the wheelset centre", "a0": "lateral half distance of the contact points",
+}  # fmt: skip
+
+
+def _vehicle_description(name: str) -> str:
+    if name.startswith("J"):
+        body = {"c": "car body", "t": "bogie", "w": "wheelset"}[name[1]]
+        return f"{body} inertia about {name[2]}, {_vehicle_unit(name)}"
+    key = name if name in _VEHICLE_DESCRIPTIONS else name[:2]
+    direction = f" ({name[2]})" if key != name else ""
+    return f"{_VEHICLE_DESCRIPTIONS[key]}{direction}, {_vehicle_unit(name)}"
+
+
+class _VehicleBase(_Strict):
+    @model_validator(mode="after")
+    def _valid(self) -> _VehicleBase:
+        try:
+            VehicleParameters.from_mapping(self.model_dump())
+        except ValueError as exc:
+            names = re.findall(r"'(\w+)'", str(exc))
+            loc = (names[0],) if names and names[0] in VehicleParameters.field_names() else ()
+            raise _invalid(loc, str(exc)) from None
+        return self
+
+    def to_parameters(self) -> VehicleParameters:
+        return VehicleParameters.from_mapping(self.model_dump())
+
+
+VehicleModel = create_model(
+    "VehicleModel",
+    __base__=_VehicleBase,
+    __doc__="The 35-DOF car's parameters (keys of solver.vehicle.VehicleParameters); missing keys take the "
+    "'metro-b' preset's values.",
+    **{
+        name: (float, Field(getattr(_VEHICLE, name), allow_inf_nan=False, description=_vehicle_description(name)))
+        for name in VehicleParameters.field_names()
+    },
+)
+
+
+class RandomIrregularityModel(_Strict):
+    """A random sample of the FRA spectra (and the short-wave spectrum), reproducible from ``seed``."""
+
+    model_config = ConfigDict(
+        extra="forbid", allow_inf_nan=False, validate_by_name=True, validate_by_alias=True, serialize_by_alias=True
+    )
+
+    type: Literal["random"] = "random"
+    spectrum: Literal["fra"] = Field("fra", description="'fra': the American (FRA) spectra of SPEC §6")
+    track_class: int = Field(6, ge=1, le=6, alias="class", description="FRA track class, 1 (worst) … 6 (best)")
+    short_wave: bool = Field(True, description="Add the short-wave spectrum 0.036 f^-3.15 mm²/(1/m)")
+    seed: int = Field(DEFAULT_SEED, ge=0, le=2**63 - 1, description="Seed of the random phases")
+    wavelength_range: tuple[float, float] = Field((1.0, 30.0), description="FRA wavelengths (min, max), m")
+    short_wave_range: tuple[float, float] = Field((0.01, 1.0), description="Short-wave wavelengths (min, max), m")
+
+    @field_validator("wavelength_range")
+    @classmethod
+    def _long(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0.1 <= v[0] < v[1] <= 200.0:
+            raise ValueError(f"need 0.1 ≤ min < max ≤ 200 m, got {list(v)}")
+        return v
+
+    @field_validator("short_wave_range")
+    @classmethod
+    def _short(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0.005 <= v[0] < v[1] <= 5.0:
+            raise ValueError(f"need 0.005 ≤ min < max ≤ 5 m, got {list(v)}")
+        return v
+
+    @property
+    def dx(self) -> float:
+        """Sample spacing: four points per shortest wavelength (2.5 mm with the short wave, 0.25 m without), m."""
+        return (self.short_wave_range[0] if self.short_wave else self.wavelength_range[0]) / 4
+
+
+class ProfileIrregularityModel(_Strict):
+    """A measured profile of both rails at positions x (m from the start of the rails; z down, y right)."""
+
+    type: Literal["profile"]
+    x: list[float] = Field(..., min_length=2, max_length=200_000, description="Positions, strictly increasing, m")
+    z_left: list[float] = Field(
+        ..., max_length=200_000, description="Vertical irregularity of the left rail (down +), m"
+    )
+    z_right: list[float] = Field(..., max_length=200_000, description="Vertical irregularity of the right rail, m")
+    y_left: list[float] | None = Field(
+        None, max_length=200_000, description="Lateral, left rail (right +), m; null = 0"
+    )
+    y_right: list[float] | None = Field(None, max_length=200_000, description="Lateral, right rail, m; null = 0")
+
+    @model_validator(mode="after")
+    def _valid(self) -> ProfileIrregularityModel:
+        zeros = [0.0] * len(self.x)
+        try:
+            profile_irregularity(self.x, self.z_left, self.z_right, self.y_left or zeros, self.y_right or zeros)
+        except ValueError as exc:
+            name = str(exc).split(" ", 1)[0]
+            loc = (name,) if name in type(self).model_fields else ()
+            raise _invalid(loc, re.sub(r"np\.float64\(([^)]*)\)", r"\1", str(exc))) from None
+        return self
+
+
+class NoIrregularityModel(_Strict):
+    """A perfectly smooth track."""
+
+    type: Literal["none"]
+
+
+Irregularity = Annotated[
+    RandomIrregularityModel | ProfileIrregularityModel | NoIrregularityModel, Field(discriminator="type")
+]
+
+
+class ObserveModel(_Strict):
+    """What is recorded on one slab: its springs and fasteners, and the slab at ``points``."""
+
+    slab: int | None = Field(None, ge=1, description="1-based slab observed; null = the middle one")
+    points: list[Point] | None = Field(
+        None,
+        min_length=1,
+        max_length=MAX_POINTS,
+        description="Slab points (x, y) in slab coordinates, m; null = mid-slab under the left rail, "
+        "mid-slab on the centreline, and the first fastener of the left rail",
+        examples=[[[4.53, 0.825], [4.53, 1.575]]],
+    )
+
+
+def _inside(points: list[Point], length: float, width: float, loc: tuple[str | int, ...], indexed: bool = True) -> None:
+    for i, (x, y) in enumerate(points):
+        if not (0.0 <= x <= length and 0.0 <= y <= width):
+            where = (*loc, i) if indexed else loc
+            raise _invalid(where, f"({x:g}, {y:g}) m lies outside the slab 0 ≤ x ≤ {length:g}, 0 ≤ y ≤ {width:g} m")
+
+
+def _check_step(track: FloatingSlabTrack, time_step: float, vehicle: VehicleParameters | None, rails: bool) -> None:
+    report = stability_estimate(track, vehicle, rails=rails)
+    if time_step > report.largest_stable_step:
+        raise _invalid(
+            ("time_step",),
+            f"{time_step:g} s is unstable for Zhai's method: the limiting component is the {report.component} "
+            f"(ω = {report.omega_max:.4g} rad/s); the largest stable time step is {report.largest_stable_step:.3g} s",
+        )
+
+
+def simulation_channel_count(track: TrackSpec, n_points: int, n_rail_points: int = 1) -> int:
+    """Recorded channels of a simulation (all signals), for the output-size limit."""
+    s = track.slab
+    nf = _layout_count(s.length, track.fasteners.end_distance, track.fasteners.pitch)
+    sp = track.springs
+    ns = (
+        len(sp.positions)
+        if sp.positions is not None
+        else _layout_count(s.length, sp.end_distance, sp.pitch) * len(sp.lateral_offsets)
+    )
+    return 8 * 4 + 2 * 2 * n_rail_points + 2 * nf + ns + 2 * n_points + 1 + 2
+
+
+class SimulationRequest(_Strict):
+    """A car running over the floating slab track at constant speed (the coupled vehicle-track dynamics)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        allow_inf_nan=False,
+        json_schema_extra={
+            "examples": [
+                {
+                    "vehicle": "metro-b",
+                    "speed": 22.22,
+                    "track": {"n_slabs": 8, "joint_gap": 0.04, "rail": "CHN60", "slab_cutoff_hz": 1000},
+                    "theory": "mindlin",
+                    "method": "coupled",
+                    "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 1},
+                    "time_step": 1e-4,
+                    "duration": None,
+                    "observe": {"slab": 4, "points": [[4.53, 0.825], [4.53, 1.575]]},
+                }
+            ]
+        },
+    )
+
+    vehicle: Annotated[VehicleModel, _preset_or_mapping(("metro-b",), "vehicle")] = Field(  # type: ignore[valid-type]
+        default_factory=VehicleModel,
+        description="'metro-b' or the car's parameters (missing ones default to metro-b)",
+        json_schema_extra=_preset_schema("metro-b"),
+    )
+    speed: float = Field(..., gt=0, le=150, description="Running speed, m/s (22.22 m/s = 80 km/h)")
+    track: TrackSpec = Field(default_factory=TrackSpec)
+    theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
+    method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
+    irregularity: Irregularity = Field(
+        default_factory=RandomIrregularityModel,
+        description="'random' (FRA class + short wave), 'profile' (measured), or 'none'",
+    )
+    time_step: float = Field(1e-4, ge=1e-7, le=1e-2, description="Integration step Δt of Zhai's method, s")
+    duration: float | None = Field(
+        None,
+        gt=0,
+        le=3600,
+        description="Simulated time, s; null = until the car's rear wheelset has left the observed slab",
+    )
+    output_interval: float | None = Field(
+        None, gt=0, le=1.0, description="Sampling interval of the recorded signals, s; null = 2e-4 s (or the step)"
+    )
+    observe: ObserveModel = Field(default_factory=ObserveModel)
+
+    @model_validator(mode="after")
+    def _runnable(self) -> SimulationRequest:
+        track = self.track.to_track(self.theory, self.method)
+        obs = self.observe
+        if obs.slab is not None and obs.slab > track.n_slabs:
+            raise _invalid(("observe", "slab"), f"slab {obs.slab} does not exist: the track has {track.n_slabs}")
+        if obs.points is not None:
+            _inside(obs.points, track.slab.length, track.slab.width, ("observe", "points"))
+        vehicle = self.vehicle.to_parameters()
+        try:
+            car_placement(track, vehicle, self.speed, self.duration, obs.slab)
+        except ValueError as exc:
+            raise _invalid(("duration",) if self.duration is not None else ("track", "n_slabs"), str(exc)) from None
+        _check_step(track, self.time_step, vehicle, rails=True)
+        if self.output_interval is not None and self.output_interval < self.time_step:
+            raise _invalid(
+                ("output_interval",), f"{self.output_interval:g} s is shorter than time_step {self.time_step:g} s"
+            )
+        n_out = self.steps // self.record_every + 1
+        n_values = n_out * simulation_channel_count(self.track, len(obs.points) if obs.points else 3)
+        if n_values > MAX_OUTPUT_VALUES:
+            raise _invalid(
+                ("output_interval",),
+                f"the run would record {n_values:.3g} values (limit {MAX_OUTPUT_VALUES:.3g}); "
+                "increase output_interval or shorten the duration",
+            )
+        return self
+
+    # Derived sizes (valid requests only)
+    @property
+    def resolved_duration(self) -> float:
+        track = self.track.to_track(self.theory, self.method)
+        return car_placement(track, self.vehicle.to_parameters(), self.speed, self.duration, self.observe.slab).duration
+
+    @property
+    def resolved_output_interval(self) -> float:
+        return self.output_interval if self.output_interval is not None else max(2e-4, self.time_step)
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.resolved_duration / self.time_step))
+
+    @property
+    def record_every(self) -> int:
+        return max(1, int(round(self.resolved_output_interval / self.time_step)))
+
+
+class HalfSinePulse(_Strict):
+    """``F(t) = peak · sin(π t / duration)`` for ``0 ≤ t ≤ duration``."""
+
+    type: Literal["half_sine"] = "half_sine"
+    peak: float = Field(5.0e3, gt=0, le=1e8, description="Peak force, N")
+    duration: float = Field(2.0e-3, gt=0, le=1.0, description="Pulse length, s")
+
+
+class SampledPulse(_Strict):
+    """A measured force record, linearly interpolated, zero outside."""
+
+    type: Literal["sampled"]
+    t: list[float] = Field(..., min_length=2, max_length=100_000, description="Times, strictly increasing, s")
+    f: list[float] = Field(..., min_length=2, max_length=100_000, description="Forces, N")
+
+    @model_validator(mode="after")
+    def _valid(self) -> SampledPulse:
+        if len(self.t) != len(self.f):
+            raise _invalid(("f",), f"f has {len(self.f)} values but t has {len(self.t)}")
+        try:
+            SampledForce(self.t, self.f)
+        except ValueError as exc:
+            raise _invalid(("t",), str(exc)) from None
+        return self
+
+
+class ImpactTestRequest(_Strict):
+    """A hammer impact on one slab (no vehicle): the slab's response and its accelerance FRF."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        allow_inf_nan=False,
+        json_schema_extra={
+            "examples": [
+                {
+                    "track": {"n_slabs": 1},
+                    "theory": "mindlin",
+                    "method": "coupled",
+                    "slab": 1,
+                    "point": [4.53, 0.825],
+                    "response_points": [[4.53, 0.825], [2.0, 2.325]],
+                    "mounted": False,
+                    "pulse": {"type": "half_sine", "peak": 5000, "duration": 0.002},
+                    "duration": 2.0,
+                    "time_step": 1e-4,
+                }
+            ]
+        },
+    )
+
+    track: TrackSpec = Field(default_factory=TrackSpec)
+    theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
+    method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
+    slab: int = Field(1, ge=1, description="1-based slab that is hit")
+    point: Point | None = Field(
+        None, description="Impact point (x, y) in slab coordinates, m; null = mid-slab under the left rail"
+    )
+    response_points: list[Point] | None = Field(
+        None, min_length=1, max_length=MAX_POINTS, description="Response points (x, y), m; null = the impact point"
+    )
+    mounted: bool = Field(
+        False, description="false: the bare slab on its springs; true: the whole track (rails on fasteners), no car"
+    )
+    pulse: Annotated[HalfSinePulse | SampledPulse, Field(discriminator="type")] = Field(
+        default_factory=HalfSinePulse, description="The hammer force"
+    )
+    duration: float = Field(2.0, gt=0, le=60.0, description="Recorded time after the impact, s")
+    time_step: float = Field(1e-4, ge=1e-7, le=1e-2, description="Integration step Δt, s")
+    output_interval: float | None = Field(None, gt=0, le=0.1, description="Sampling interval, s; null = the step")
+    frf_max_hz: float = Field(500.0, gt=0, le=5000, description="FRF band reported in the JSON result, Hz")
+
+    @model_validator(mode="after")
+    def _runnable(self) -> ImpactTestRequest:
+        track = self.track.to_track(self.theory, self.method)
+        L, W = track.slab.length, track.slab.width
+        if self.slab > track.n_slabs:
+            raise _invalid(("slab",), f"slab {self.slab} does not exist: the track has {track.n_slabs}")
+        if self.point is not None:
+            _inside([self.point], L, W, ("point",), indexed=False)
+        if self.response_points is not None:
+            _inside(self.response_points, L, W, ("response_points",))
+        _check_step(track, self.time_step, None, rails=self.mounted)
+        if self.output_interval is not None and self.output_interval < self.time_step:
+            raise _invalid(
+                ("output_interval",), f"{self.output_interval:g} s is shorter than time_step {self.time_step:g} s"
+            )
+        n_out = self.steps // self.record_every + 1
+        n_values = n_out * (1 + 2 * len(self.response_points or [0]))
+        if n_values > MAX_OUTPUT_VALUES:
+            raise _invalid(
+                ("output_interval",), f"the run would record {n_values:.3g} values (limit {MAX_OUTPUT_VALUES:.3g})"
+            )
+        return self
+
+    def resolved_point(self) -> Point:
+        if self.point is not None:
+            return self.point
+        s = self.track.slab
+        return (s.length / 2, s.width / 2 + _TRACK.rail_offsets[0])
+
+    @property
+    def resolved_output_interval(self) -> float:
+        return self.output_interval if self.output_interval is not None else self.time_step
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.time_step))
+
+    @property
+    def record_every(self) -> int:
+        return max(1, int(round(self.resolved_output_interval / self.time_step)))
+
+
+# ------------------------------------------------------------------ results of simulations and impact tests
+
+
+class Stats(BaseModel):
+    max: float
+    min: float
+    mean: float
+    rms: float
+    abs_max: float = Field(..., description="max |·|")
+
+
+class SignalSummary(BaseModel):
+    unit: str = Field(..., description="SI unit of the values")
+    channels: list[str] = Field(..., description="Channel names (wheels w1L…w4R, points p1(x,y), springs s1…)")
+    stats: dict[str, Stats] = Field(..., description="Statistics of each channel over the record")
+    array: str = Field(..., description="Name of the stored array holding the time series")
+    shape: list[int] = Field(..., description="[n_channels, n_samples]: the array is channel-major (C order)")
+
+
+class SeriesInfo(BaseModel):
+    array: str = Field("time", description="Name of the stored time vector, s")
+    samples: int
+    interval_s: float = Field(..., description="Sampling interval, s")
+
+
+class SimulationRunResult(BaseModel):
+    signals: dict[str, SignalSummary]
+    time: SeriesInfo
+    model: dict[str, Any] = Field(..., description="Degrees of freedom, modes kept, stable step, placement")
+    timing: dict[str, float] = Field(..., description="simulated_s, wall_s, setup_s, steps, real_time_factor")
+    irregularity: dict[str, Any]
+    arrays: dict[str, list[int]] = Field(..., description="Every stored array and its shape")
+    units: dict[str, str]
+    solver_version: str
+
+
+class FRFSummary(BaseModel):
+    frequency_hz: list[float]
+    magnitude: list[float] = Field(..., description="|acceleration / force|, m/s²/N")
+    phase_rad: list[float]
+    decimation: int = Field(..., description="Every n-th frequency line of the full FRF (stored as arrays)")
+
+
+class ImpactTestResult(BaseModel):
+    signals: dict[str, SignalSummary]
+    time: SeriesInfo
+    frf: dict[str, FRFSummary]
+    model: dict[str, Any]
+    timing: dict[str, float]
+    arrays: dict[str, list[int]]
     units: dict[str, str]
     solver_version: str

@@ -4,10 +4,16 @@
 first and last slabs keep the car clear of the rails' pinned ends), solves the static equilibrium of
 the whole system under gravity, and integrates with Zhai's method, streaming the selected signals into
 preallocated arrays every ``output_interval``.
+
+:func:`car_placement` (where the car starts, the default duration, whether the car fits on the rails) and
+:func:`stability_estimate` (the largest stable step, from the parameters alone) are the checks ``simulate``
+makes; the request validators of :mod:`solver.schemas` call the same two functions, so that a request
+that validates is one that runs.
 """
 
 from __future__ import annotations
 
+import resource
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -19,9 +25,9 @@ from .contact import ContactParameters
 from .dynamics import ContactState, CoupledSystem, StabilityReport, static_equilibrium, zhai_integrate
 from .irregularity import TrackIrregularity, fade_in_window, profile_irregularity
 from .track import FloatingSlabTrack, TrackModel
-from .vehicle import Vehicle
+from .vehicle import GRAVITY, Vehicle, VehicleParameters
 
-__all__ = ["Signal", "SimulationResult", "simulate", "stability_estimate"]
+__all__ = ["Placement", "Signal", "SimulationResult", "car_placement", "simulate", "stability_estimate"]
 
 WHEELS = [f"w{j}{side}" for j in range(1, 5) for side in ("L", "R")]
 
@@ -57,21 +63,108 @@ class SimulationResult:
     timing: dict = field(default_factory=dict)
 
 
-def stability_estimate(system: CoupledSystem, static_wheel_load: float) -> StabilityReport:
-    """Highest frequency of the components (rails with their pads, slab modes, wheel on rail), rad/s.
+def stability_estimate(
+    track: FloatingSlabTrack,
+    vehicle: Vehicle | VehicleParameters | None = None,
+    contact: ContactParameters | None = None,
+    *,
+    rails: bool = True,
+    slab_omega_max: float | None = None,
+) -> StabilityReport:
+    """Largest stable step of Zhai's method for a track (and car), from the parameters alone (no modal analysis).
 
-    The wheel-rail contact mode is a Hertz spring (tangent stiffness at the static load) between the
-    wheel and the rail's effective point mass at the modal truncation, ``1 / Σ_k Z_k(x)²``.
+    Bounds of the highest circular frequency (rad/s) of each component:
+
+    * rails with their pads: the highest rail mode ``k = N`` (vertical, lateral bending, torsion) plus the
+      pad stiffness per fastener pitch over the rail mass of one pitch (as ``TrackModel.highest_frequencies``);
+    * slab modes: ``2π · slab_cutoff_hz`` (every kept flexural mode lies below the cut-off);
+    * the wheel-rail contact (when a ``vehicle`` is given): the Hertz tangent stiffness at the static wheel
+      load between the wheel and the rail's effective point mass at the modal truncation,
+      ``1 / Σ_k Z_k(x)² ≈ m_r L_r / N`` (sin² averages ½ and Z_k² carries 2 / (m_r L_r)).
+
+    ``rails=False`` leaves the rails out (the bare slab of a hammer test).  ``slab_omega_max`` (rad/s), when
+    the slab modes are already known, replaces the cut-off bound by the highest kept mode (never larger):
+    :func:`simulate` passes it, so a step that the validators accept always runs.  Zhai's method (ψ = φ = ½) is
+    stable for ω Δt < 2 without damping; the step returned keeps a margin for damping, ``1.8 / ω_max``.
+    Fast (microseconds): the request validators call it, and :func:`simulate` checks with the same function.
     """
-    tm = system.track
-    comps = dict(tm.highest_frequencies)
-    k_h = 1.5 * np.cbrt(static_wheel_load) / system.G
-    m_rail = tm.track.rail.mass_per_length * tm.track.rail_length / tm.n  # 1/ΣZ² ≈ m L / N (sin² averages ½·2)
-    comps["wheel-rail contact"] = float(np.sqrt(k_h * (1 / m_rail + 1 / system.vehicle.params.Mw)))
+    slab_bound = 2 * np.pi * track.slab_cutoff_hz
+    if slab_omega_max is not None:
+        slab_bound = min(slab_bound, float(slab_omega_max))
+    comps: dict[str, float] = {"slab modes": slab_bound}
+    r, f = track.rail, track.fasteners
+    n = track.n_rail_modes
+    L_r = track.rail_length
+    if rails:
+        k_max = n * np.pi / L_r
+        pad_v = f.vertical_stiffness / (r.mass_per_length * f.pitch)
+        pad_l = f.lateral_stiffness / (r.mass_per_length * f.pitch)
+        pad_t = (f.vertical_stiffness * r.half_foot_width**2 + f.lateral_stiffness * r.centre_to_foot**2) / (
+            r.density * r.polar_inertia * f.pitch
+        )
+        ei_v = r.youngs_modulus * r.vertical_inertia / r.mass_per_length
+        ei_l = r.youngs_modulus * r.lateral_inertia / r.mass_per_length
+        gk = r.torsional_stiffness / (r.density * r.polar_inertia)
+        comps["rail vertical bending"] = float(np.sqrt(ei_v * k_max**4 + pad_v))
+        comps["rail lateral bending"] = float(np.sqrt(ei_l * k_max**4 + pad_l))
+        comps["rail torsion"] = float(np.sqrt(gk * k_max**2 + pad_t))
+    if vehicle is not None:
+        params = vehicle.params if isinstance(vehicle, Vehicle) else vehicle
+        contact = contact or ContactParameters(wheel_radius=params.R0)
+        g = vehicle.g if isinstance(vehicle, Vehicle) else GRAVITY
+        static_load = (params.Mc + 2.0 * params.Mt + 4.0 * params.Mw) * g / 8.0
+        k_h = 1.5 * np.cbrt(static_load) / contact.hertz_constant
+        m_rail = r.mass_per_length * L_r / n
+        comps["wheel-rail contact"] = float(np.sqrt(k_h * (1 / m_rail + 1 / params.Mw)))
     name = max(comps, key=comps.get)
     w = comps[name]
-    # Zhai's method (ψ = φ = ½) is stable for ω Δt < 2 without damping; keep a margin for damping.
     return StabilityReport(omega_max=w, component=name, largest_stable_step=1.8 / w)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the car runs: positions of its rear and front wheelsets (m, track coordinates) and the duration (s)."""
+
+    x_rear: float
+    x_front: float
+    x_front_end: float
+    duration: float
+    observe_slab: int
+
+
+def car_placement(
+    track: FloatingSlabTrack,
+    vehicle: Vehicle | VehicleParameters,
+    speed: float,
+    duration: float | None = None,
+    observe_slab: int | None = None,
+) -> Placement:
+    """Start the rear wheelset at the start of slab 2 (slab 1 for a single slab); check that the car fits.
+
+    ``duration`` defaults to the time until the rear wheelset has left ``observe_slab`` (1-based, default
+    the middle slab) by 1 m.  Raises ``ValueError`` for a non-positive speed, an observed slab that does
+    not exist, or a car whose leading wheelset would run off the rails.
+    """
+    if not speed > 0:
+        raise ValueError(f"speed must be positive, got {speed}")
+    params = vehicle.params if isinstance(vehicle, Vehicle) else vehicle
+    n_s = track.n_slabs
+    observe_slab = observe_slab or (n_s + 1) // 2
+    if not 1 <= observe_slab <= n_s:
+        raise ValueError(f"observe_slab must be between 1 and {n_s}, got {observe_slab}")
+    span = 2.0 * (params.Lc + params.Lt)  # leading to trailing wheelset
+    starts = track.slab_starts
+    x_rear = float(starts[1 if n_s > 1 else 0])
+    x_front = x_rear + span
+    if duration is None:
+        duration = max(0.0, float(starts[observe_slab - 1]) + track.slab.length + 1.0 - x_rear) / speed
+    x_front_end = x_front + speed * duration
+    if x_front > track.rail_length or x_front_end > track.rail_length:
+        raise ValueError(
+            f"the car does not fit on the track: its leading wheelset would reach x = {x_front_end:.2f} m "
+            f"but the rails end at {track.rail_length:.2f} m; add slabs or shorten the duration"
+        )
+    return Placement(x_rear, x_front, x_front_end, float(duration), int(observe_slab))
 
 
 def simulate(
@@ -87,7 +180,8 @@ def simulate(
     output_interval: float = 2e-4,
     contact: ContactParameters | None = None,
     progress: Callable[[float, str], None] | None = None,
-    fade_in_length: float = 5.0,
+    fade_in_length: float = 3.0,
+    trace_memory: bool = False,
 ) -> SimulationResult:
     """Run the coupled vehicle - track simulation.
 
@@ -97,19 +191,23 @@ def simulate(
     slab_points : (n, 2) points (x, y) in the observed slab's coordinates, m
     rail_points : (n,) x positions on the rails, m in track coordinates (default: the observed slab's middle)
     duration : simulated time, s (default: until the rear wheelset has left the observed slab by 1 m)
-    fade_in_length : the irregularity ramps in (half-cosine) over this length ahead of the rear wheelset
+    fade_in_length : the irregularity is zero up to the leading wheelset's start and ramps in (half-cosine)
+        over this length, m: every wheel starts on a smooth track, so the static equilibrium is that of
+        the symmetric car (well posed laterally) and no start-up transient reaches the observed slab
+    trace_memory : also record the peak Python allocation with ``tracemalloc``
+        (``timing["peak_python_memory_mb"]``); off by default because tracing costs ~1 µs per allocation
+        (it halves the speed of a run).  ``timing["peak_rss_mb"]`` (the process's peak resident memory,
+        from the operating system) is always given.
     """
     t_wall = time.perf_counter()
-    tracemalloc.start()
-    if speed <= 0:
-        raise ValueError(f"speed must be positive, got {speed}")
+    if trace_memory:
+        tracemalloc.start()
     tm = track if isinstance(track, TrackModel) else TrackModel(track)
     trk = tm.track
     contact = contact or ContactParameters(wheel_radius=vehicle.params.R0)
-    n_s = trk.n_slabs
-    observe_slab = observe_slab or (n_s + 1) // 2
-    if not 1 <= observe_slab <= n_s:
-        raise ValueError(f"observe_slab must be between 1 and {n_s}, got {observe_slab}")
+    place = car_placement(trk, vehicle, speed, duration, observe_slab)
+    observe_slab, duration = place.observe_slab, place.duration
+    x_front, x_front_end = place.x_front, place.x_front_end
     k_obs = observe_slab - 1
     L, W = trk.slab.length, trk.slab.width
     y_rails = trk.rail_y_on_slab
@@ -122,21 +220,10 @@ def simulate(
     x0_obs = trk.slab_starts[k_obs]
     rail_points = np.atleast_1d(x0_obs + L / 2 if rail_points is None else np.asarray(rail_points, dtype=float))
 
-    # Placement: rear wheelset at the start of slab 2 (of slab 1 for a single slab).
-    span = vehicle.wheelset_offsets[0] - vehicle.wheelset_offsets[-1]
-    x_rear = trk.slab_starts[1 if n_s > 1 else 0]
-    x_front = x_rear + span
-    if duration is None:
-        duration = max(0.0, x0_obs + L + 1.0 - x_rear) / speed
-    x_front_end = x_front + speed * duration
-    if x_front > trk.rail_length or x_front_end > trk.rail_length:
-        raise ValueError(
-            f"the car does not fit on the track: its leading wheelset would reach x = {x_front_end:.2f} m "
-            f"but the rails end at {trk.rail_length:.2f} m; add slabs or shorten the duration"
-        )
-    irr = _windowed(irregularity, x_rear, fade_in_length, x_front_end + 1.0)
+    irr = _windowed(irregularity, x_front, fade_in_length, x_front_end + 1.0)
     system = CoupledSystem(vehicle, tm, contact, irr, speed, x_front)
-    stability = stability_estimate(system, vehicle.static_wheel_load)
+    slab_top = float(tm.slab_omega.max()) if tm.n_slab_modes else 0.0
+    stability = stability_estimate(trk, vehicle, contact, slab_omega_max=slab_top)
     stability.check(time_step)
 
     if progress:
@@ -148,8 +235,10 @@ def simulate(
     recorder = _Recorder(system, k_obs, slab_points, rail_points, n_out)
     t_setup = time.perf_counter() - t_wall
     zhai_integrate(system, X0, time_step, n_steps, recorder, record_every=every, progress=progress)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+    memory = {"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}  # Linux: kB
+    if trace_memory:
+        memory["peak_python_memory_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
     wall = time.perf_counter() - t_wall
     signals = recorder.signals()
     return SimulationResult(
@@ -175,7 +264,7 @@ def simulate(
             "setup_s": t_setup,
             "steps": n_steps,
             "real_time_factor": duration / max(wall - t_setup, 1e-9),
-            "peak_python_memory_mb": peak / 2**20,
+            **memory,
         },
     )
 

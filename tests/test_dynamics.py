@@ -120,18 +120,22 @@ def test_zhai_method_matches_solve_ivp_on_the_same_equations():
     assert np.abs(P_zhai - P_ivp).max() < 5e-3 * np.abs(P_ivp).max()
 
 
-def test_halving_the_time_step_changes_peak_forces_by_less_than_one_percent():
+def test_time_step_convergence_of_peak_forces():
+    """Halving Δt: peaks converge at second order; spring and fastener forces move < 1 % already at the
+    default 1e-4 s, the wheel-rail force and slab acceleration (driven by the 1 cm short waves, ~2 kHz
+    at 80 km/h) need 5e-5 s for 1 % (measured, docs/validation.md §9)."""
     track = TrackModel(FloatingSlabTrack(n_slabs=3))
     irr = random_irregularity(40.0, 0.0025, class_=6, short_wave=True, seed=5)
+    names = ("wheel_rail_vertical_force", "spring_force", "fastener_force", "slab_acceleration")
     peaks = {}
-    for dt in (1e-4, 5e-5):
-        r = simulate(Vehicle(), track, 22.22, irr, time_step=dt, duration=0.25)
-        peaks[dt] = {
-            name: np.abs(r.signals[name].data).max()
-            for name in ("wheel_rail_vertical_force", "spring_force", "fastener_force")
-        }
-    for name in peaks[1e-4]:
-        assert peaks[1e-4][name] == pytest.approx(peaks[5e-5][name], rel=1e-2), name
+    for dt in (1e-4, 5e-5, 2.5e-5):
+        r = simulate(Vehicle(), track, 22.22, irr, time_step=dt, duration=0.4)
+        peaks[dt] = np.array([np.abs(r.signals[name].data).max() for name in names])
+    err_1, err_2 = (np.abs(peaks[dt] / peaks[2.5e-5] - 1) for dt in (1e-4, 5e-5))
+    assert np.all(err_2 < 1e-2), dict(zip(names, err_2, strict=True))
+    assert np.all(err_1[1:3] < 1e-2)  # springs, fasteners at the default step
+    big = err_1 > 1e-3
+    assert np.all(err_1[big] / np.maximum(err_2[big], 1e-12) > 2.5)  # ~4 for a second-order method
 
 
 @dataclass

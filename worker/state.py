@@ -12,6 +12,7 @@ from typing import Any
 from sqlalchemy import and_, false, func, or_, select, update
 from sqlalchemy.orm import Session
 
+from app.arrays import store_array
 from app.models import Job, Result, WorkerHeartbeat, as_utc, utcnow
 
 
@@ -68,8 +69,11 @@ def heartbeat(session: Session, job_id: str, attempt: int, progress: tuple[float
     return res.rowcount == 1
 
 
-def succeed(session: Session, job_id: str, attempt: int, result: dict[str, Any]) -> bool:
-    """running → succeeded and the result row, in one transaction; False if the job was not ours."""
+def succeed(
+    session: Session, job_id: str, attempt: int, result: dict[str, Any], arrays: dict[str, Any] | None = None
+) -> bool:
+    """running → succeeded, the result row and the result's arrays, in one transaction; False if the job
+    was not ours (then nothing is stored)."""
     now = utcnow()
     started = session.scalar(select(Job.started_at).where(Job.id == job_id))
     duration = (now - as_utc(started)).total_seconds() if started else None
@@ -89,6 +93,8 @@ def succeed(session: Session, job_id: str, attempt: int, result: dict[str, Any])
         session.rollback()
         return False
     session.add(Result(job_id=job_id, data=result))
+    for name, values in (arrays or {}).items():
+        store_array(session, job_id, name, values)
     session.commit()
     return True
 

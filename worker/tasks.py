@@ -107,7 +107,8 @@ def run_job(self: Any, job_id: str) -> str:
         scenario = scenarios[kind]
         with _Runner(job_id, attempt) as runner:
             request = scenario.request_model.model_validate(payload)
-            result = scenario.runner(request, runner.progress)
+            # Time-domain scenarios also return large arrays (time series): stored beside the result.
+            result, arrays = scenario.run_with_series(request, runner.progress)
     except JobStopped:
         log.info("job %s stopped: cancelled or taken over", job_id)
         return "stopped"
@@ -128,7 +129,7 @@ def run_job(self: Any, job_id: str) -> str:
             state.fail(session, job_id, attempt, f"the result is not valid JSON: {exc}")
         return "failed"
     with factory() as session:
-        ok = state.succeed(session, job_id, attempt, result)
+        ok = state.succeed(session, job_id, attempt, result, arrays)
     log.info("job %s %s", job_id, "succeeded" if ok else "finished but was no longer ours; result dropped")
     return "succeeded" if ok else "dropped"
 

@@ -1,0 +1,205 @@
+"""Benchmark: the reference time-domain run, with a solve_ivp baseline on the same equations (figures printed).
+
+Reference case: 8 slabs, metro-b car at 80 km/h (22.22 m/s), FRA class 6 + short-wave irregularity
+(seed 1, dx = 2.5 mm), Δt = 1e-4 s, until the car has left the observed (middle) slab — exactly
+``solver.simulation.simulate`` as the service runs it.  Prints the wall time, steps per second, the
+real-time factor (simulated s per wall s), the peak memory (resident set and tracemalloc), the cost of
+one force evaluation, and, measured in the same run, SciPy's ``solve_ivp`` (DOP853 by default, rtol 1e-6)
+integrating the same ``CoupledSystem.forces`` over a short window, scaled per simulated second.
+
+BLAS is pinned to one thread (set before NumPy is imported) and, unless ``--no-pin``, the process to one
+core, so the figures are those of one core of this machine.
+
+    .venv/bin/python bench/simulation.py                    # the full reference run (~1.3 s simulated)
+    .venv/bin/python bench/simulation.py --duration 0.2     # shorter
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import resource  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from solver.contact import ContactParameters  # noqa: E402
+from solver.dynamics import CoupledSystem, static_equilibrium, zhai_integrate  # noqa: E402
+from solver.irregularity import fade_in_window, profile_irregularity, random_irregularity  # noqa: E402
+from solver.simulation import simulate  # noqa: E402
+from solver.track import FloatingSlabTrack, TrackModel  # noqa: E402
+from solver.vehicle import Vehicle  # noqa: E402
+
+SPEED = 22.22  # m/s (80 km/h)
+TIME_STEP = 1e-4  # s
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (
+        f"{platform.machine()}, {cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}; "
+        f"NumPy {np.__version__}; {platform.system()}"
+    )
+
+
+def peak_rss_mb() -> float:
+    """Peak resident set size of this process so far, MiB (``ru_maxrss`` is KiB on Linux, bytes on macOS)."""
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / 2**20 if sys.platform == "darwin" else rss / 2**10
+
+
+def reference_inputs() -> tuple[Vehicle, TrackModel, object]:
+    vehicle = Vehicle()
+    track = TrackModel(FloatingSlabTrack())
+    irr = random_irregularity(track.track.rail_length, 0.0025, class_=6, short_wave=True, seed=1)
+    return vehicle, track, irr
+
+
+def baseline_system(vehicle: Vehicle, track: TrackModel, irr) -> CoupledSystem:
+    """The system ``simulate`` integrates (same placement and fade-in of the irregularity)."""
+    trk = track.track
+    span = vehicle.wheelset_offsets[0] - vehicle.wheelset_offsets[-1]
+    x_rear = trk.slab_starts[1]
+    w = fade_in_window(irr.x - x_rear, 0.0, 5.0) * (irr.x >= x_rear)
+    windowed = profile_irregularity(irr.x, irr.z_left * w, irr.z_right * w, irr.y_left * w, irr.y_right * w)
+    contact = ContactParameters(wheel_radius=vehicle.params.R0)
+    return CoupledSystem(vehicle, track, contact, windowed, SPEED, x_rear + span)
+
+
+def time_forces(system: CoupledSystem, X: np.ndarray, n: int = 2000) -> float:
+    """Mean wall time of one ``forces`` call at a loaded state, s."""
+    V = np.zeros_like(X)
+    system.forces(X, V, 0.0)
+    t0 = time.perf_counter()
+    for k in range(n):
+        system.forces(X, V, k * 1e-5)
+    return (time.perf_counter() - t0) / n
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the full case)")
+    parser.add_argument("--baseline-window", type=float, default=0.02, help="solve_ivp window, s")
+    parser.add_argument("--baseline-method", default="DOP853", choices=["DOP853", "RK45"])
+    parser.add_argument("--no-baseline", action="store_true", help="skip the solve_ivp baseline")
+    parser.add_argument("--no-pin", action="store_true", help="do not pin the process to one CPU core")
+    args = parser.parse_args()
+
+    pinned = "no"
+    if not args.no_pin and hasattr(os, "sched_setaffinity"):
+        core = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {core})
+        pinned = f"core {core}"
+    print(f"machine: {machine()}")
+    print(f"BLAS threads: 1 (OMP/OPENBLAS/MKL_NUM_THREADS); pinned to one core: {pinned}")
+
+    t0 = time.perf_counter()
+    vehicle, track, irr = reference_inputs()
+    t_inputs = time.perf_counter() - t0
+    print(
+        f"case: {track.track.n_slabs} slabs, metro-b at {SPEED} m/s, FRA class 6 + short wave (seed 1, dx 2.5 mm), "
+        f"dt = {TIME_STEP:g} s; track model and irregularity built in {t_inputs:.2f} s\n"
+    )
+
+    # ------------------------------------------------------------------ once per process
+    # The first compiled call of a process loads the kernels from Numba's on-disk cache (compiles them on
+    # the very first run after an install): a worker process pays it once, not per simulation.
+    t0 = time.perf_counter()
+    simulate(vehicle, track, SPEED, irr, time_step=TIME_STEP, duration=2 * TIME_STEP)
+    print(f"warm-up (kernel load from cache, once per process): {time.perf_counter() - t0:.2f} s\n")
+
+    # ------------------------------------------------------------------ the reference run
+    t0 = time.perf_counter()
+    r = simulate(vehicle, track, SPEED, irr, time_step=TIME_STEP, duration=args.duration)
+    wall = time.perf_counter() - t0
+    rss = peak_rss_mb()
+    tm = r.timing
+    sim_s, steps, setup = tm["simulated_s"], tm["steps"], tm["setup_s"]
+    integ = wall - setup
+    print(f"reference run (solver.simulation.simulate, Zhai's method), {r.model['degrees_of_freedom']} DOFs")
+    print(f"  simulated            {sim_s:10.4f} s   ({steps} steps)")
+    print(f"  wall                 {wall:10.3f} s   (set-up incl. static equilibrium {setup:.3f} s)")
+    print(f"  steps per second     {steps / integ:10.0f}     (time stepping only)")
+    print(f"  real-time factor     {sim_s / integ:10.3f}     (time stepping; {sim_s / wall:.3f} incl. set-up)")
+    print(f"  peak RSS             {rss:10.1f} MiB (whole process so far)")
+    if "peak_python_memory_mb" in tm:
+        print(f"  tracemalloc peak     {tm['peak_python_memory_mb']:10.1f} MiB (inside simulate)")
+
+    # ------------------------------------------------------------------ one force evaluation, no tracing
+    system = baseline_system(vehicle, track, irr)
+    t0 = time.perf_counter()
+    X0 = static_equilibrium(system)
+    t_static = time.perf_counter() - t0
+    t_f = time_forces(system, X0)
+    print(f"  static equilibrium   {t_static:10.3f} s")
+    print(f"  one forces() call    {t_f * 1e6:10.1f} µs (tracemalloc off)")
+    reference = getattr(system, "forces_reference", None)
+    if reference is not None and reference is not system.forces:
+        V = np.zeros_like(X0)
+        t1 = time.perf_counter()
+        for k in range(500):
+            reference(X0, V, k * 1e-5)
+        t_ref = (time.perf_counter() - t1) / 500
+        print(f"  NumPy reference      {t_ref * 1e6:10.1f} µs per call (kernel {t_ref / t_f:.1f}x faster)")
+
+    # ------------------------------------------------------------------ the time stepping alone
+    # zhai_integrate on the same system and steps, recording the wheel loads every 2 steps like simulate,
+    # without simulate's tracemalloc (which adds ~1 µs to every allocation of its recorder).
+    wheel_loads = np.empty((steps // 2 + 1, 4, 2))
+
+    def record(k, X, V, A, state):
+        wheel_loads[k // 2] = state.vertical
+
+    t0 = time.perf_counter()
+    zhai_integrate(system, X0, TIME_STEP, steps, record, record_every=2)
+    wall_steps = time.perf_counter() - t0
+    print("time stepping alone (zhai_integrate, same system and steps, no tracemalloc)")
+    print(f"  wall                 {wall_steps:10.3f} s   ({steps / wall_steps:.0f} steps/s)")
+    print(f"  real-time factor     {sim_s / wall_steps:10.3f}")
+
+    # ------------------------------------------------------------------ baseline: solve_ivp, same equations
+    if args.no_baseline:
+        return
+    n, m = system.n_dof, system.mass
+    calls = 0
+
+    def rhs(t, y):
+        nonlocal calls
+        calls += 1
+        return np.concatenate([y[n:], system.forces(y[:n], y[n:], t) / m])
+
+    T = args.baseline_window
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, T), np.concatenate([X0, np.zeros(n)]), method=args.baseline_method, rtol=1e-6, atol=1e-9)
+    wall_ivp = time.perf_counter() - t0
+    if not sol.success:
+        print(f"baseline failed: {sol.message}")
+        return
+    per_s_ivp = wall_ivp / T
+    per_s_zhai = integ / sim_s  # as simulate runs it
+    print(f"\nbaseline: solve_ivp {args.baseline_method} (rtol 1e-6, atol 1e-9) on the same forces over {T:g} s")
+    print(f"  wall                 {wall_ivp:10.3f} s   ({len(sol.t) - 1} steps, {calls} force calls)")
+    print(f"  per simulated second {per_s_ivp:10.2f} s   (real-time factor {1 / per_s_ivp:.3f})")
+    print(f"  Zhai per sim. second {per_s_zhai:10.2f} s")
+    print(f"  ratio baseline/Zhai  {per_s_ivp / per_s_zhai:10.1f} x")
+    print(f"\npeak RSS (whole process, end) {peak_rss_mb():.1f} MiB")
+
+
+if __name__ == "__main__":
+    main()

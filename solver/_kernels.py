@@ -1,0 +1,503 @@
+"""Compiled per-step force evaluation of :class:`solver.dynamics.CoupledSystem` (Numba).
+
+:func:`coupled_forces` is the same computation as ``CoupledSystem.forces_reference`` (the plain NumPy
+implementation kept in ``dynamics.py`` as the reference; ``tests/test_kernel_equivalence.py`` holds the
+two equal to round-off), written as loops over fasteners, springs and wheels plus four small BLAS
+products, with every intermediate in preallocated work arrays: one call allocates nothing.  NumPy
+overhead (about 150 array operations per call, each a few microseconds for arrays of ~10² elements)
+dominated the reference; here the call costs about the arithmetic.
+
+Without Numba (``HAVE_NUMBA`` false) the functions below still run as plain Python, far too slowly for
+the time stepping: ``CoupledSystem`` then uses the NumPy reference instead.
+
+All data travel in four flat arrays built once by :func:`pack` — ``ci`` (int64: sizes, offsets, index
+arrays), ``cf`` (float64 constants), ``irr`` (the irregularity profile, (5, n)) and ``w`` (work arrays and
+the contact outputs) — which the kernel views as the matrices it needs (no copy).  Numba creates one
+small record per array argument on every call, and under ``tracemalloc`` (``simulate`` traces its peak
+memory) each costs about a microsecond: four arrays instead of ~45 keep that overhead negligible.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # Numba is a declared dependency; the fallback keeps the library importable without it.
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only in environments without numba
+    numba = None
+    HAVE_NUMBA = False
+
+__all__ = [
+    "CF_FIELDS",
+    "FP_NAMES",
+    "HAVE_NUMBA",
+    "W_FIELDS",
+    "coupled_forces",
+    "fd_columns",
+    "pack",
+    "unpack",
+    "zhai_run",
+]
+
+FP_NAMES = (
+    "speed",
+    "x_front",
+    "rail_length",
+    "half_foot_width",  # b_p
+    "centre_to_foot",  # a_p
+    "centre_to_head",  # h_r
+    "pad_kv",
+    "pad_cv",
+    "pad_kl",
+    "pad_cl",
+    "spring_kv",
+    "spring_cv",
+    "spring_kh",
+    "spring_ch",
+    "hertz_G",
+    "conicity",
+    "wheel_radius",
+    "a0",
+    "contact_angle",
+    "friction",
+    "flange_clearance",
+    "flange_stiffness",
+    "creep_f11",
+    "creep_f22",
+    "creep_f23",
+    "creep_f33",
+    "sum_rx",
+    "sum_r2",
+    "scale_v",
+    "scale_l",
+    "scale_t",
+)
+
+# Header of ``ci``: [rv0, slab0, lat0, N, ns, nm, nf, nsf, nfs, n_sp, creep_rail_velocity, ncol] —
+# offsets of the rail, slab-mode and slab-lateral blocks in the state vector, rail modes per direction,
+# slabs, slab modes, fasteners per rail, slab fasteners, fasteners per slab, springs per slab, a flag,
+# slab points (4 pad halves per fastener + springs); then the offsets of the
+# fields below in ``cf``, ``w`` and ``ci``.
+HEADER = ("rv0", "slab0", "lat0", "N", "ns", "nm", "nf", "nsf", "nfs", "n_sp", "creep_rail_velocity", "ncol")
+N_HEADER = len(HEADER)
+CF_FIELDS = (
+    "fp",
+    "wavenumber",
+    "rail_omega2",  # (6, N), rows v L, v R, l L, l R, t L, t R
+    "rail_zeta2w",  # (6, N)
+    "phiT",  # (nm, ncol): slab modes at the pad halves (fastener, rail, half) then at the springs
+    "phi_all",  # (ncol, nm)
+    "slab_omega2",
+    "zeta_omega2",
+    "x_rel_f",  # (nsf,) fastener x about its slab's centre
+    "wheel_offsets",  # (4,)
+    "wheel_map",  # (24, 35)
+    "Kv",  # (35, 35)
+    "Cv",  # (35, 35)
+    "gravity",  # (35,)
+)
+W_FIELDS = (
+    "S_all",  # (nf + 4, N): sines at the fasteners, then under the wheels
+    "S_allT",  # (N, nf + 4)
+    "Q12",  # (12, N)
+    "AT",  # (12, nf + 4)
+    "Gm",  # (6, nf + 4)
+    "G6",  # (6, N)
+    "Tcat",  # (2 ns, nm)
+    "WS",  # (2 ns, ncol)
+    "PH",  # (ns, ncol)
+    "FS",  # (ns, nm)
+    "small",  # (32,): wheel positions, wheel forces, creep moments
+    "P",  # (4, 2) outputs from here on
+    "Q",
+    "DZ",
+    "pad_v",  # (nf, 2)
+    "pad_l",
+    "spring_v",  # (ns, n_sp)
+)
+CI_FIELDS = ("k_of_f", "dof_y", "dof_yaw", "dof_pitch")
+N_OFFSETS = N_HEADER + len(CF_FIELDS) + len(W_FIELDS) + len(CI_FIELDS)
+
+
+def _w_shapes(h: dict[str, int]) -> dict[str, tuple[int, ...]]:
+    N, ns, nm, nf, ncol = h["N"], h["ns"], h["nm"], h["nf"], h["ncol"]
+    return {
+        "S_all": (nf + 4, N),
+        "S_allT": (N, nf + 4),
+        "Q12": (12, N),
+        "AT": (12, nf + 4),
+        "Gm": (6, nf + 4),
+        "G6": (6, N),
+        "Tcat": (2 * ns, nm),
+        "WS": (2 * ns, ncol),
+        "PH": (ns, ncol),
+        "FS": (ns, nm),
+        "small": (32,),
+        "P": (4, 2),
+        "Q": (4, 2),
+        "DZ": (4, 2),
+        "pad_v": (nf, 2),
+        "pad_l": (nf, 2),
+        "spring_v": (ns, h["n_sp"]),
+    }
+
+
+def pack(
+    header: dict[str, int], floats: dict[str, np.ndarray], ints: dict[str, np.ndarray], fastener_sine: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flat ``(ci, cf, w)`` for the kernel from named arrays (``floats`` keyed by ``CF_FIELDS``, ``fp`` in
+    the order of ``FP_NAMES``; ``ints`` by ``CI_FIELDS``); ``w`` holds the fastener sines."""
+    cf_parts, offsets, pos = [], [], 0
+    for name in CF_FIELDS:
+        a = np.ascontiguousarray(floats[name], dtype=np.float64).ravel()
+        offsets.append(pos)
+        cf_parts.append(a)
+        pos += a.size
+    shapes = _w_shapes(header)
+    w_off, pos = [], 0
+    for name in W_FIELDS:
+        w_off.append(pos)
+        pos += int(np.prod(shapes[name]))
+    w = np.zeros(pos)
+    ci_data, ci_off, pos = [], [], N_OFFSETS
+    for name in CI_FIELDS:
+        a = np.asarray(ints[name], dtype=np.int64).ravel()
+        ci_off.append(pos)
+        ci_data.append(a)
+        pos += a.size
+    ci = np.concatenate([np.array([header[k] for k in HEADER] + offsets + w_off + ci_off, dtype=np.int64), *ci_data])
+    nf = header["nf"]
+    view = unpack(ci, w)
+    view["S_all"][:nf] = fastener_sine
+    view["S_allT"][:, :nf] = fastener_sine.T
+    return ci, np.concatenate(cf_parts), w
+
+
+def unpack(ci: np.ndarray, w: np.ndarray) -> dict[str, np.ndarray]:
+    """Named views (no copies) of the work and output arrays in ``w``."""
+    h = dict(zip(HEADER, (int(v) for v in ci[:N_HEADER]), strict=True))
+    shapes = _w_shapes(h)
+    out = {}
+    for k, name in enumerate(W_FIELDS):
+        o = int(ci[N_HEADER + len(CF_FIELDS) + k])
+        size = int(np.prod(shapes[name]))
+        out[name] = w[o : o + size].reshape(shapes[name])
+    return out
+
+
+def _jit(fn):
+    if HAVE_NUMBA:
+        return numba.njit(cache=True, error_model="numpy")(fn)
+    return fn
+
+
+@_jit
+def _interp(xs, ch, i, t, inside):
+    if not inside:
+        return 0.0
+    return ch[i] + t * (ch[i + 1] - ch[i])
+
+
+@_jit
+def _slope(xs, ch, i, inside):
+    if not inside:
+        return 0.0
+    return (ch[i + 1] - ch[i]) / (xs[i + 1] - xs[i])
+
+
+@_jit
+def _locate(xs, q):
+    """As ``TrackIrregularity._locate``: interval index (clipped) and whether q lies in ``[x0, x_end]``."""
+    n = xs.shape[0]
+    lo, hi = 0, n  # number of samples <= q (searchsorted side="right")
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if xs[mid] <= q:
+            lo = mid + 1
+        else:
+            hi = mid
+    i = lo - 1
+    inside = (q >= xs[0]) and (q <= xs[n - 1])
+    if i < 0:
+        i = 0
+    if i > n - 2:
+        i = n - 2
+    return i, inside
+
+
+@_jit
+def coupled_forces(X, V, t, F, ci, cf, irr, w):
+    """Generalised forces into ``F`` (n_dof,) at (X, V, t); the contact outputs into ``w`` (see ``W_FIELDS``).
+
+    ``ci``, ``cf``, ``irr`` and ``w`` come from :func:`pack` (constant integers, constant floats, the
+    irregularity profile (5, n), work and output arrays).  The fastener sines sit in the first nf rows of
+    ``S_all`` (and columns of ``S_allT``); the last 4 are overwritten with the wheels' sines.
+    """
+    ip = ci[:N_HEADER]
+    N, ns, nm, nf, nsf, nfs, n_sp, ncol = ip[3], ip[4], ip[5], ip[6], ip[7], ip[8], ip[9], ip[11]
+    oc = ci[N_HEADER : N_HEADER + len(CF_FIELDS)]
+    ow = ci[N_HEADER + len(CF_FIELDS) : N_HEADER + len(CF_FIELDS) + len(W_FIELDS)]
+    oi = ci[N_HEADER + len(CF_FIELDS) + len(W_FIELDS) : N_OFFSETS]
+    fp = cf[oc[0] : oc[0] + len(FP_NAMES)]
+    wavenumber = cf[oc[1] : oc[1] + N]
+    rail_omega2 = cf[oc[2] : oc[2] + 6 * N].reshape((6, N))
+    rail_zeta2w = cf[oc[3] : oc[3] + 6 * N].reshape((6, N))
+    phiT = cf[oc[4] : oc[4] + nm * ncol].reshape((nm, ncol))
+    phi_all = cf[oc[5] : oc[5] + ncol * nm].reshape((ncol, nm))
+    slab_omega2 = cf[oc[6] : oc[6] + nm]
+    zeta_omega2 = cf[oc[7] : oc[7] + nm]
+    x_rel_f = cf[oc[8] : oc[8] + nsf]
+    wheel_offsets = cf[oc[9] : oc[9] + 4]
+    wheel_map = cf[oc[10] : oc[10] + 24 * 35].reshape((24, 35))
+    Kv = cf[oc[11] : oc[11] + 35 * 35].reshape((35, 35))
+    Cv = cf[oc[12] : oc[12] + 35 * 35].reshape((35, 35))
+    gravity = cf[oc[13] : oc[13] + 35]
+    k_of_f = ci[oi[0] : oi[0] + nsf]
+    dof_y = ci[oi[1] : oi[1] + 4]
+    dof_yaw = ci[oi[2] : oi[2] + 4]
+    dof_pitch = ci[oi[3] : oi[3] + 4]
+    S_all = w[ow[0] : ow[0] + (nf + 4) * N].reshape((nf + 4, N))
+    S_allT = w[ow[1] : ow[1] + N * (nf + 4)].reshape((N, nf + 4))
+    Q12 = w[ow[2] : ow[2] + 12 * N].reshape((12, N))
+    AT = w[ow[3] : ow[3] + 12 * (nf + 4)].reshape((12, nf + 4))
+    Gm = w[ow[4] : ow[4] + 6 * (nf + 4)].reshape((6, nf + 4))
+    G6 = w[ow[5] : ow[5] + 6 * N].reshape((6, N))
+    Tcat = w[ow[6] : ow[6] + 2 * ns * nm].reshape((2 * ns, nm))
+    WS = w[ow[7] : ow[7] + 2 * ns * ncol].reshape((2 * ns, ncol))
+    PH = w[ow[8] : ow[8] + ns * ncol].reshape((ns, ncol))
+    FS = w[ow[9] : ow[9] + ns * nm].reshape((ns, nm))
+    small = w[ow[10] : ow[10] + 32]
+    P = w[ow[11] : ow[11] + 8].reshape((4, 2))
+    Q = w[ow[12] : ow[12] + 8].reshape((4, 2))
+    DZ = w[ow[13] : ow[13] + 8].reshape((4, 2))
+    pad_v = w[ow[14] : ow[14] + 2 * nf].reshape((nf, 2))
+    pad_l = w[ow[15] : ow[15] + 2 * nf].reshape((nf, 2))
+    spring_v = w[ow[16] : ow[16] + ns * n_sp].reshape((ns, n_sp))
+    irr_x, irr_zl, irr_zr, irr_yl, irr_yr = irr[0], irr[1], irr[2], irr[3], irr[4]
+    rv0, slab0, lat0 = ip[0], ip[1], ip[2]
+    creep_rail_velocity = ip[10] != 0
+    speed, x_front, rail_length = fp[0], fp[1], fp[2]
+    b_p, a_p, h_r = fp[3], fp[4], fp[5]
+    kpv, cpv, kpl, cpl = fp[6], fp[7], fp[8], fp[9]
+    ksv, csv, kh, ch = fp[10], fp[11], fp[12], fp[13]
+    G, lam, R0, a0, delta, mu, clearance, k_flange = fp[14], fp[15], fp[16], fp[17], fp[18], fp[19], fp[20], fp[21]
+    c11, c22, c23, c33 = fp[22], fp[23], fp[24], fp[25]
+    sum_rx, sum_r2 = fp[26], fp[27]
+    scale = (fp[28], fp[28], fp[29], fp[29], fp[30], fp[30])
+
+    # Rail modal coordinates (6 rows: v L, v R, l L, l R, t L, t R; then their rates) and the wheels' sines.
+    for r in range(6):
+        base = rv0 + r * N
+        for n in range(N):
+            Q12[r, n] = X[base + n]
+            Q12[6 + r, n] = V[base + n]
+    xw = small[0:4]
+    for j in range(4):
+        x = x_front + speed * t + wheel_offsets[j]
+        xw[j] = x
+        off = (x < 0.0) or (x > rail_length)
+        for n in range(N):
+            s = 0.0 if off else math.sin(x * wavenumber[n])
+            S_all[nf + j, n] = s
+            S_allT[n, nf + j] = s
+    np.dot(Q12, S_allT, AT)  # (12, nf + 4): rails at the fasteners, then under the wheels
+
+    # Slab modes at the pad halves and the springs, displacement rows then velocity rows.
+    for k in range(ns):
+        for m in range(nm):
+            Tcat[k, m] = X[slab0 + k * nm + m]
+            Tcat[ns + k, m] = V[slab0 + k * nm + m]
+    np.dot(Tcat, phiT, WS)  # (2 ns, nfs·4 + n_sp)
+
+    # Pads: two vertical halves at ±b_p, a lateral spring at the foot (depth a_p).
+    for k in range(ns):
+        for c in range(ncol):
+            PH[k, c] = 0.0
+    for f in range(nf):
+        on_slab = f < nsf
+        y_s = 0.0
+        yd_s = 0.0
+        k = 0
+        ii = 0
+        if on_slab:
+            k = k_of_f[f]
+            ii = f - k * nfs
+            y_s = X[lat0 + 2 * k] + X[lat0 + 2 * k + 1] * x_rel_f[f]
+            yd_s = V[lat0 + 2 * k] + V[lat0 + 2 * k + 1] * x_rel_f[f]
+        for i in range(2):
+            z_r = AT[i, f] * scale[0]
+            y_r = AT[2 + i, f] * scale[2]
+            th_r = AT[4 + i, f] * scale[4]
+            dz_r = AT[6 + i, f] * scale[0]
+            dy_r = AT[8 + i, f] * scale[2]
+            dth_r = AT[10 + i, f] * scale[4]
+            p_sum = 0.0
+            p_arm = 0.0
+            for h in range(2):
+                half = -b_p if h == 0 else b_p
+                w = 0.0
+                wd = 0.0
+                col = ii * 4 + i * 2 + h
+                if on_slab:
+                    w = WS[k, col]
+                    wd = WS[ns + k, col]
+                ph = 0.5 * (kpv * (z_r + th_r * half - w) + cpv * (dz_r + dth_r * half - wd))
+                p_sum += ph
+                p_arm += ph * half
+                if on_slab:
+                    PH[k, col] = ph
+            p_lat = kpl * (y_r - a_p * th_r - y_s) + cpl * (dy_r - a_p * dth_r - yd_s)
+            pad_v[f, i] = p_sum
+            pad_l[f, i] = p_lat
+            Gm[i, f] = -p_sum
+            Gm[2 + i, f] = -p_lat
+            Gm[4 + i, f] = -p_arm + a_p * p_lat
+
+    # Slab: springs, pad reactions, modal stiffness and damping; rigid lateral motion.
+    for k in range(ns):
+        for s in range(n_sp):
+            fs = ksv * WS[k, nfs * 4 + s] + csv * WS[ns + k, nfs * 4 + s]
+            spring_v[k, s] = fs
+            PH[k, nfs * 4 + s] = -fs
+    np.dot(PH, phi_all, FS)  # (ns, nm)
+    for k in range(ns):
+        for m in range(nm):
+            idx = slab0 + k * nm + m
+            F[idx] = FS[k, m] - (slab_omega2[m] * X[idx] + zeta_omega2[m] * V[idx])
+        F[lat0 + 2 * k] = 0.0
+        F[lat0 + 2 * k + 1] = 0.0
+    for f in range(nsf):
+        k = k_of_f[f]
+        pl = pad_l[f, 0] + pad_l[f, 1]
+        F[lat0 + 2 * k] += pl
+        F[lat0 + 2 * k + 1] += pl * x_rel_f[f]
+    for k in range(ns):
+        y0 = kh * X[lat0 + 2 * k] + ch * V[lat0 + 2 * k]
+        y1 = kh * X[lat0 + 2 * k + 1] + ch * V[lat0 + 2 * k + 1]
+        F[lat0 + 2 * k] += -n_sp * y0 - sum_rx * y1
+        F[lat0 + 2 * k + 1] += -sum_rx * y0 - sum_r2 * y1
+
+    # Wheels: rail head under each wheel, irregularity, Hertz contact, creep, flange.
+    fw = small[4:28]
+    mzs = small[28:32]
+    cosd, tand = math.cos(delta), math.tan(delta)
+    for j in range(4):
+        iw, inside = _locate(irr_x, xw[j])
+        x0 = irr_x[iw]
+        tt = (xw[j] - x0) / (irr_x[iw + 1] - x0)
+        z_irr = (_interp(irr_x, irr_zl, iw, tt, inside), _interp(irr_x, irr_zr, iw, tt, inside))
+        y_irr = (_interp(irr_x, irr_yl, iw, tt, inside), _interp(irr_x, irr_yr, iw, tt, inside))
+        dy_irr = (speed * _slope(irr_x, irr_yl, iw, inside), speed * _slope(irr_x, irr_yr, iw, inside))
+        c = nf + j
+        Yw = X[dof_y[j]]
+        yaw, yawd, pitchd = X[dof_yaw[j]], V[dof_yaw[j]], V[dof_pitch[j]]
+        mz_sum = 0.0
+        for i in range(2):
+            side = -1.0 if i == 0 else 1.0
+            z_head = AT[i, c] * scale[0]
+            y_head = AT[2 + i, c] * scale[2] + h_r * (AT[4 + i, c] * scale[4])
+            dy_head = AT[8 + i, c] * scale[2] + h_r * (AT[10 + i, c] * scale[4])
+            row = (j * 2 + i) * 3
+            uz = 0.0
+            udy = 0.0
+            for d in range(35):
+                uz += wheel_map[row + 2, d] * X[d]
+                udy += wheel_map[row + 1, d] * V[d]
+            dy = Yw - (y_head + y_irr[i])
+            dz = uz - (z_head + z_irr[i]) + side * lam * dy
+            p = (dz / G) ** 1.5 if dz > 0 else 0.0
+            xi_x = (-side * lam * dy + R0 * pitchd / speed) - side * a0 * yawd / speed
+            rail_rate = dy_head + dy_irr[i] if creep_rail_velocity else dy_irr[i]
+            xi_y = (udy - rail_rate) / speed - yaw
+            xi_sp = yawd / speed - side * delta / R0
+            nn = p / cosd
+            nc = max(nn, 0.0)
+            n13 = np.cbrt(nc)
+            n23 = n13 * n13
+            f11, f22, f23, f33 = c11 * n23, c22 * n23, c23 * nc, c33 * nc * n13
+            fx = -f11 * xi_x
+            fy = -f22 * xi_y - f23 * xi_sp
+            mz = f23 * xi_y - f33 * xi_sp
+            # Shen-Hedrick-Elkins saturation (as solver.contact.saturate)
+            Fr = math.hypot(fx, fy)
+            muN = mu * nc
+            eps = 0.0
+            if muN > 0:
+                beta = Fr / muN
+                sat = muN * (beta - beta**2 / 3 + beta**3 / 27) if beta <= 3 else muN
+                eps = sat / Fr if Fr > 0 else 1.0
+            flange = -k_flange * (dy - side * clearance) if side * dy > clearance else 0.0
+            q = fy * eps - side * p * tand + flange
+            P[j, i] = p
+            Q[j, i] = q
+            DZ[j, i] = dz
+            fw[row] = fx * eps
+            fw[row + 1] = q
+            fw[row + 2] = -p
+            mz_sum += mz * eps
+            Gm[i, c] = p
+            Gm[2 + i, c] = -q
+            Gm[4 + i, c] = -q * h_r
+        mzs[j] = mz_sum
+
+    # Vehicle: suspension, gravity, the wheel forces and the creep moments about the wheelsets' yaw.
+    for d in range(35):
+        acc = gravity[d]
+        for e in range(35):
+            acc -= Kv[d, e] * X[e] + Cv[d, e] * V[e]
+        for w in range(24):
+            acc += wheel_map[w, d] * fw[w]
+        F[d] = acc
+    for j in range(4):
+        F[dof_yaw[j]] += mzs[j]
+
+    # Rails: modal forces of the point forces at fasteners and wheels, stiffness and damping.
+    np.dot(Gm, S_all, G6)  # (6, N)
+    for r in range(6):
+        base = rv0 + r * N
+        sc = scale[r]
+        for n in range(N):
+            F[base + n] = G6[r, n] * sc - rail_omega2[r, n] * Q12[r, n] - rail_zeta2w[r, n] * Q12[6 + r, n]
+
+
+@_jit
+def zhai_run(buf, mass, k_first, k_last, dt, psi, phi, ci, cf, irr, w):
+    """Zhai's explicit steps ``k_first … k_last`` in place (as ``zhai_integrate``; step 1 with ψ = φ = 0).
+
+    ``buf`` (5, n_dof) holds the rows X, V, A, A_prev, F: on entry step ``k_first − 1``, on return step
+    ``k_last`` (the contact outputs in ``w`` too).  The updates are the expressions of the plain loop,
+    operation for operation.
+    """
+    X, V, A, A_prev, F = buf[0], buf[1], buf[2], buf[3], buf[4]
+    n = X.shape[0]
+    dt2 = dt**2
+    for k in range(k_first, k_last + 1):
+        p, f = (0.0, 0.0) if k == 1 else (psi, phi)
+        a_x, a_v = 0.5 + p, 1 + f
+        for i in range(n):
+            X[i] = X[i] + V[i] * dt + a_x * A[i] * dt2 - p * A_prev[i] * dt2
+            V[i] = V[i] + a_v * A[i] * dt - f * A_prev[i] * dt
+            A_prev[i] = A[i]
+        coupled_forces(X, V, k * dt, F, ci, cf, irr, w)
+        for i in range(n):
+            A[i] = F[i] / mass[i]
+
+
+@_jit
+def fd_columns(X, V, t, cols, h, F0, JT, F, ci, cf, irr, w):
+    """Forward differences ``JT[c] = −(F(X + h e_j) − F0) / h`` for ``j = cols[c]`` (rows of ``Jᵀ``).
+
+    ``X`` is perturbed in place and restored; ``F0 = F(X, V, t)``; ``F`` is a work array.
+    """
+    for c in range(cols.shape[0]):
+        j = cols[c]
+        xj = X[j]
+        X[j] = xj + h
+        coupled_forces(X, V, t, F, ci, cf, irr, w)
+        X[j] = xj
+        for i in range(F.shape[0]):
+            JT[c, i] = -(F[i] - F0[i]) / h
