@@ -217,10 +217,17 @@ def section_hammer() -> str:
 
 
 def section_thin_vs_thick(fig_dir) -> str:
-    irr = random_irregularity(80.0, 0.0025, class_=6, short_wave=True, seed=1)
+    irr = random_irregularity(100.0, 0.0025, class_=6, short_wave=True, seed=1)
     runs = {}
     for theory in ("mindlin", "kirchhoff"):
         runs[theory] = simulate(Vehicle(), FloatingSlabTrack(theory=theory), 22.22, irr)
+    dec = {
+        theory: simulate(Vehicle(), FloatingSlabTrack(theory=theory, method="decoupled"), 22.22, irr)
+        .signals["spring_force"]
+        .data.max()
+        / 1e3
+        for theory in ("mindlin", "kirchhoff")
+    }
     rows = []
 
     def stat(name, fn):
@@ -287,7 +294,19 @@ def section_thin_vs_thick(fig_dir) -> str:
             "",
             _table(["quantity", "Mindlin", "Kirchhoff", "thin − thick %", "paper Mindlin", "paper thin"], rows),
             "",
-            f"Wall time: Mindlin {wall['mindlin']:.0f} s, Kirchhoff {wall['kirchhoff']:.0f} s.",
+            f"Wall time: Mindlin {wall['mindlin']:.1f} s, Kirchhoff {wall['kirchhoff']:.1f} s. With the paper's "
+            f"decoupled modal method the max spring forces are {dec['mindlin']:.3f} (Mindlin) and "
+            f"{dec['kirchhoff']:.3f} kN (Kirchhoff).",
+            "",
+            "What agrees with the paper: the rails, the wheel-rail forces and the car barely see the plate "
+            "theory; the one-third-octave slab level peaks near 50-63 Hz at about 118 dB (paper: 116.8 dB near "
+            "63 Hz), and the theories part above about 200 Hz. What does not: the paper finds thin-plate spring "
+            "forces 7.8 % above Mindlin; here they are within 0.5 % with either modal method. The spring force "
+            "is set by the slab's rigid-body response on the springs (10-13 Hz) and its first bending mode "
+            "(23.5 Hz Mindlin, 23.8 Hz thin, 1.1 % apart), where the two theories hardly differ; we could not "
+            "find what produces the paper's difference. The peak slab acceleration comes from content above "
+            "500 Hz excited by the unfiltered 1 cm short waves (no contact-patch filter), which likely "
+            "explains a peak three times the paper's.",
             "",
             "![histories](figures/thin_vs_thick_histories.png)",
             "",

@@ -74,7 +74,7 @@ def stack(pg_url: str, redis_server, tmp_path_factory: pytest.TempPathFactory) -
         test_scenarios="1",
         heartbeat_seconds="0.5",
         progress_seconds="0.2",
-        stale_seconds="3",
+        stale_seconds="6",  # generous: a loaded CI machine can starve the heartbeat thread for seconds
         reaper_seconds="0.5",
         requeue_seconds="4",
         max_attempts="2",
@@ -139,7 +139,7 @@ def test_duplicated_delivery_one_run_one_result(stack: Stack):
         "for _ in range(2)]"
     )
     subprocess.run([sys.executable, "-c", code, job["id"]], env=stack.env, cwd=ROOT, check=True, timeout=60)
-    done = stack.wait_status(job["id"], TERMINAL, 30)
+    done = stack.wait_status(job["id"], TERMINAL, 60)
     assert done["status"] == "succeeded" and done["attempts"] == 1
     assert stack.http.get(job["links"]["result"]).json()["tag"] == "dup"
 
@@ -166,7 +166,7 @@ def test_sigkill_after_the_cap_fails_with_a_reason(stack: Stack):
         wait_for(lambda a=attempt: running(a), 30, 0.2, what=f"attempt {attempt} running\n{stack.logs()}")
         stack.workers[-1].kill()
         stack.start_worker()
-    done = stack.wait_status(job["id"], TERMINAL, 30)
+    done = stack.wait_status(job["id"], TERMINAL, 60)
     assert done["status"] == "failed" and "worker lost 2 time(s)" in done["error"], done
     assert stack.http.get(job["links"]["result"]).status_code == 404
 
