@@ -254,6 +254,10 @@ def simulate(
             "method": trk.method,
             "stable_time_step": stability.largest_stable_step,
             "limiting_component": stability.component,
+            # Accuracy, not stability: irregularity wavelengths shorter than ~10 steps of travel are
+            # under-resolved in time (docs/validation.md §9: the 1 cm short waves need Δt ≤ 5e-5 s at 80 km/h
+            # for the peak wheel-rail force to within 1 %).
+            "resolved_wavelength_m": 10 * speed * time_step,
             "static_wheel_load": vehicle.static_wheel_load,
             "x_front_start": x_front,
             "observe_slab": observe_slab,
