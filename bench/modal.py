@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from solver import Slab, modal_analysis  # noqa: E402
-from tests.reference.legendre_plate import default_degrees, reference_plate_frequencies  # noqa: E402
+from tests.reference.legendre_plate import default_degrees, reference_elastic_hz  # noqa: E402
 from tests.reference.mindlin_fe import fe_plate_frequencies, n_dofs  # noqa: E402
 
 #: Finite element route: (element, coarsest ny tried); meshes are nx = 3 ny (near-square elements).
@@ -126,18 +126,7 @@ def main() -> None:
     print("slab: 9.06 x 3.15 x 0.5 m, first 20 elastic modes, free edges\n")
 
     def ref(theory, px=None, py=None):
-        return reference_plate_frequencies(
-            slab.length,
-            slab.width,
-            slab.thickness,
-            slab.youngs_modulus,
-            slab.poisson_ratio,
-            slab.density,
-            slab.shear_factor,
-            theory=theory,
-            px=px,
-            py=py,
-        )["elastic_hz"]
+        return reference_elastic_hz(slab, theory, px=px, py=py)
 
     truth = {}
     for theory in ("mindlin", "kirchhoff"):

@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 from solver import Slab, SpringSupport, modal_analysis  # noqa: E402
 from solver.beams import euler_free_free_roots, timoshenko_free_free_roots, timoshenko_parameters  # noqa: E402
-from tests.reference.legendre_plate import reference_plate_frequencies  # noqa: E402
+from tests.reference.legendre_plate import reference_elastic_hz, reference_plate_frequencies  # noqa: E402
 from tests.reference.timoshenko_fe import timoshenko_free_free_b  # noqa: E402
 
 DOCS = ROOT / "docs"
@@ -43,20 +43,7 @@ def table(header: list[str], rows: list[list]) -> str:
 
 
 def reference(slab: Slab, theory: str, springs=None, n_modes: int = 20) -> np.ndarray:
-    return np.asarray(
-        reference_plate_frequencies(
-            slab.length,
-            slab.width,
-            slab.thickness,
-            slab.youngs_modulus,
-            slab.poisson_ratio,
-            slab.density,
-            slab.shear_factor,
-            theory=theory,
-            springs=springs,
-            n_modes=n_modes,
-        )["elastic_hz"]
-    )
+    return reference_elastic_hz(slab, theory, springs=springs, n_modes=n_modes)
 
 
 def section_beams() -> str:

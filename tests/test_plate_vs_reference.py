@@ -5,26 +5,13 @@ import numpy as np
 import pytest
 
 from solver import Slab, SpringSupport, modal_analysis
-from tests.reference.legendre_plate import reference_plate_frequencies
+from tests.reference.legendre_plate import reference_elastic_hz, reference_plate_frequencies
 
 W = 3.15
 
 
 def _reference(slab, theory, springs=None):
-    return np.asarray(
-        reference_plate_frequencies(
-            slab.length,
-            slab.width,
-            slab.thickness,
-            slab.youngs_modulus,
-            slab.poisson_ratio,
-            slab.density,
-            slab.shear_factor,
-            theory=theory,
-            springs=springs,
-            n_modes=20,
-        )["elastic_hz"]
-    )
+    return reference_elastic_hz(slab, theory, springs=springs, n_modes=20)
 
 
 @pytest.mark.parametrize("theory", ["mindlin", "kirchhoff"])

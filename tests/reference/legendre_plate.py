@@ -441,3 +441,13 @@ def _warn_if_thickness_shear(result: dict) -> None:
             RuntimeWarning,
             stacklevel=3,
         )
+
+
+def reference_elastic_hz(slab: object, theory: str = "mindlin", **options: object) -> np.ndarray:
+    """Elastic frequencies (Hz) of any object with the slab attributes (``length``, ``width``, ``thickness``,
+    ``youngs_modulus``, ``poisson_ratio``, ``density``, ``shear_factor``): duck-typed, so this module still
+    imports nothing from the product.  ``options`` go to :func:`reference_plate_frequencies`."""
+    names = ("length", "width", "thickness", "youngs_modulus", "poisson_ratio", "density", "shear_factor")
+    return np.asarray(
+        reference_plate_frequencies(*(getattr(slab, n) for n in names), theory=theory, **options)["elastic_hz"]
+    )
