@@ -1,13 +1,15 @@
 """The ``cvfst`` command line: run scenarios locally (``cvfst modal REQUEST.json``, ``cvfst simulate
-REQUEST.json [--series out.npz]``, ``cvfst impact REQUEST.json [--series out.npz]``) and, with the
-service installed, ``cvfst serve``.  Exit status 2 means the request was invalid; the message names
-the offending field.  ``--series`` saves the time series (the arrays the service stores beside the
-result) as a NumPy ``.npz`` file with the same array names and shapes."""
+REQUEST.json [--series out.npz]``, ``cvfst impact REQUEST.json [--series out.npz]``, ``cvfst spectrum
+SIGNAL.(csv|json)``) and, with the service installed, ``cvfst serve``.  Exit status 2 means the
+request was invalid; the message names the offending field.  ``--series`` saves the time series (the
+arrays the service stores beside the result) as a NumPy ``.npz`` file with the same array names and
+shapes."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -50,6 +52,98 @@ def _run_scenario(kind: str, path: str, series: str | None = None) -> int:
     json.dump(result, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0
+
+
+_HEADER = re.compile(r"^\s*(.*?)\s*(?:\[(.*)\])?\s*$")
+
+
+def signal_request_from_csv(text: str, time_step: float | None = None) -> dict[str, Any]:
+    """A signal-analysis request from CSV text: a header row, then one row per sample.
+
+    The header names the columns, optionally with a unit in brackets (``time [s],a1 [m/s^2],…``, the format
+    ``GET /v1/jobs/{id}/signals/{name}?format=csv`` writes).  A first column named ``time``/``t`` holds the
+    sample times unless ``time_step`` is given; the unit of the first channel column becomes ``unit``.
+    """
+    import csv
+    import io
+
+    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    if len(rows) < 2:
+        raise ValueError("the CSV needs a header row and at least one data row")
+    names, units = [], []
+    for field in rows[0]:
+        m = _HEADER.match(field)
+        names.append(m.group(1) if m else field.strip())
+        units.append(m.group(2) if m and m.group(2) else None)
+    try:
+        columns = list(zip(*[[float(v) for v in r] for r in rows[1:]], strict=True))
+    except ValueError as exc:
+        raise ValueError(f"every data cell must be a number and every row complete: {exc}") from None
+    request: dict[str, Any] = {}
+    first = 0
+    if time_step is None and names[0].lower() in ("time", "t"):
+        request["time"] = list(columns[0])
+        first = 1
+    elif time_step is not None:
+        request["time_step"] = time_step
+        if names[0].lower() in ("time", "t"):
+            first = 1
+    else:
+        raise ValueError("give --dt, or a first column named 'time' with the sample times in s")
+    request["channels"] = {names[i]: list(columns[i]) for i in range(first, len(names))}
+    unit = next((u for u in units[first:] if u), None)
+    if unit is not None:
+        request["unit"] = unit
+    return request
+
+
+def _spectrum(path: str, args: Any) -> int:
+    from pydantic import ValidationError
+
+    from solver.scenarios import SCENARIOS, run_with_series
+
+    try:
+        text = sys.stdin.read() if path == "-" else Path(path).read_text()
+        if path.lower().endswith(".csv") or (path == "-" and not text.lstrip().startswith("{")):
+            payload = signal_request_from_csv(text, args.dt)
+        else:
+            payload = json.loads(text)
+            if args.dt is not None:
+                payload["time_step"] = args.dt
+    except (OSError, ValueError) as exc:
+        print(f"cvfst: cannot read signal {path!r}: {exc}", file=sys.stderr)
+        return 2
+    for key in ("unit", "quantity", "reference", "name"):
+        value = getattr(args, key)
+        if value is not None:
+            payload[key] = value
+    try:
+        request = SCENARIOS["signal_analysis"].request_model.model_validate(payload)
+    except ValidationError as exc:
+        print(f"cvfst: invalid request:\n{format_validation_error(exc)}", file=sys.stderr)
+        return 2
+    result, arrays = run_with_series("signal_analysis", request)
+    if args.series is not None:
+        import numpy as np
+
+        np.savez(args.series, **arrays)
+    json.dump(result, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _add_spectrum_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "spectrum",
+        help="spectrum summary and one-third-octave levels of a measured signal (CSV or JSON request, or -)",
+    )
+    p.add_argument("signal", help="SIGNAL.csv (header row, optional time column) or a signal-analysis JSON request")
+    p.add_argument("--dt", type=float, help="sampling interval, s (instead of a time column)")
+    p.add_argument("--unit", help="unit of the values (default from the CSV header, else m/s^2)")
+    p.add_argument("--quantity", help="what was measured, e.g. acceleration")
+    p.add_argument("--reference", type=float, help="level reference in the unit (default by unit)")
+    p.add_argument("--name", help="name of the signal")
+    p.add_argument("--series", metavar="OUT.npz", help="also save the series and full spectra (NumPy .npz)")
 
 
 def _add_serve_parser(sub: Any) -> None:
@@ -146,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         p = sub.add_parser(name, help=f"{help_text} (JSON request file or -)")
         p.add_argument("request", help="path of the request JSON, or - for standard input")
         p.add_argument("--series", metavar="OUT.npz", help="also save the time series (NumPy .npz)")
+    _add_spectrum_parser(sub)
     _add_serve_parser(sub)
     args = parser.parse_args(argv)
     if args.command == "modal":
@@ -154,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
         return _run_scenario("simulation", args.request, args.series)
     if args.command == "impact":
         return _run_scenario("impact_test", args.request, args.series)
+    if args.command == "spectrum":
+        return _spectrum(args.signal, args)
     if args.command == "serve":
         return _serve(args.host, args.port, args.workers)
     parser.error(f"unknown command {args.command}")

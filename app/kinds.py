@@ -11,7 +11,7 @@ from solver.scenarios import SCENARIOS, Scenario
 from .settings import get_settings
 
 # Collection names that a naive "kind + s" would get wrong.
-COLLECTIONS = {"modal_analysis": "modal-analyses", "study": "studies"}
+COLLECTIONS = {"modal_analysis": "modal-analyses", "signal_analysis": "signal-analyses", "study": "studies"}
 
 
 def collection(kind: str) -> str:

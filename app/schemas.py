@@ -109,6 +109,20 @@ class ArrayWindow(BaseModel):
     values: list[float]
 
 
+class SignalWindow(BaseModel):
+    """A time window of one stored signal (``GET /v1/jobs/{id}/signals/{name}``)."""
+
+    signal: str
+    unit: str = Field(..., description="Unit of the values")
+    time_unit: Literal["s"] = "s"
+    channels: list[str] = Field(..., description="The channels returned, in order")
+    time: list[float] = Field(..., description="Sample times, s")
+    values: dict[str, list[float]] = Field(..., description="Per channel, the values at those times")
+    window_samples: int = Field(..., description="Samples in the time window before downsampling")
+    first_index: int = Field(..., description="Index in the record of the window's first sample")
+    downsampled: bool = Field(..., description="True when max_points reduced the window (bucket min/max kept)")
+
+
 class Health(BaseModel):
     status: Literal["ok", "degraded"]
     database: bool

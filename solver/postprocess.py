@@ -42,6 +42,8 @@ __all__ = [
     "AmplitudeSpectrum",
     "FRFResult",
     "InsertionLoss",
+    "LEVEL_REFERENCES",
+    "SignalSpectra",
     "ThirdOctaveBands",
     "ThirdOctaveLevels",
     "WeightedLevel",
@@ -50,9 +52,11 @@ __all__ = [
     "frf_accelerance",
     "insertion_loss",
     "iso2631_weighting",
+    "level_reference",
     "nominal_third_octave",
     "one_sided_power_spectrum",
     "postprocessing_defaults",
+    "signal_summary",
     "statistics",
     "third_octave_bands",
     "third_octave_levels",
@@ -1062,3 +1066,138 @@ def downsample_minmax(t: Any, x: Any, max_points: int) -> tuple[np.ndarray, np.n
     i_max = start + np.argmax(hi, axis=1)
     idx = np.sort(np.stack([i_min, i_max], axis=1), axis=1).ravel()
     return t[idx], x[idx]
+
+
+# ----------------------------------------------------------------------------------------------------------
+# per-signal summary for results: spectrum peak and one-third-octave levels
+# ----------------------------------------------------------------------------------------------------------
+
+#: Level references by unit (ISO 1683 / GB 10071 for acceleration and displacement; 1 N for forces, the
+#: usual railway practice for wheel-rail and transmitted forces; 1 for dimensionless ratios).
+LEVEL_REFERENCES: dict[str, float] = {"m/s^2": 1e-6, "m/s": 1e-9, "m": 1e-12, "N": 1.0, "-": 1.0}
+
+
+def level_reference(unit: str) -> float:
+    """Level reference (in ``unit``) used for the one-third-octave levels of a signal in ``unit``.
+
+    ``m/s^2`` → 1e-6 (GB 10071, ISO 1683), ``m/s`` → 1e-9, ``m`` → 1e-12 (ISO 1683), ``N`` → 1,
+    ``-`` (dimensionless) → 1.
+    """
+    try:
+        return LEVEL_REFERENCES[unit]
+    except KeyError:
+        raise ValueError(
+            f"no default level reference for unit {unit!r} (known: {sorted(LEVEL_REFERENCES)}); give one"
+        ) from None
+
+
+def _sig(value: float, digits: int = 6) -> float:
+    return float(f"{value:.{digits}g}")
+
+
+@dataclass(frozen=True)
+class SignalSpectra:
+    """Spectrum and one-third-octave levels of a multi-channel signal (see :func:`signal_summary`).
+
+    Attributes
+    ----------
+    unit : str
+        Unit of the signal.
+    spectrum : AmplitudeSpectrum
+        Full amplitude spectrum, ``amplitude`` of shape (n_freq, n_channels).
+    third_octave : ThirdOctaveLevels
+        Band levels, ``level_db`` of shape (n_bands, n_channels), dB re ``third_octave.reference``.
+    peak_hz, peak_amplitude : ndarray, shape (n_channels,)
+        Frequency (Hz) and amplitude (signal unit) of the largest spectral line above DC.
+    """
+
+    unit: str
+    spectrum: AmplitudeSpectrum
+    third_octave: ThirdOctaveLevels
+    peak_hz: np.ndarray
+    peak_amplitude: np.ndarray
+
+    def channel_summaries(self, channels: list[str]) -> dict[str, dict[str, dict[str, Any]]]:
+        """Small JSON-ready blocks per channel: ``{"spectrum": {ch: {...}}, "third_octave": {ch: {...}}}``.
+
+        Numbers are rounded (frequencies to 6 significant digits, levels to 0.01 dB) to keep results small;
+        a band without power has level ``None``; ``dropped`` maps the reason (``"too_few_bins"``,
+        ``"above_nyquist"``) to the nominal frequencies of the bands the record cannot resolve.
+        """
+        sp, to = self.spectrum, self.third_octave
+        if len(channels) != sp.amplitude.shape[1]:
+            raise ValueError(f"{len(channels)} channel names for {sp.amplitude.shape[1]} channels")
+        ref = to.reference
+        label = f"dB re {ref:g} {self.unit}"
+        nominal = [float(v) for v in to.nominal_hz]
+        exact = [_sig(v) for v in to.exact_hz]
+        dropped: dict[str, list[float]] = {}
+        for d in to.dropped:
+            dropped.setdefault(d["reason"], []).append(d["nominal_hz"])
+        spectrum, third = {}, {}
+        for j, ch in enumerate(channels):
+            spectrum[ch] = {
+                "window": sp.window,
+                "df_hz": _sig(sp.df_hz),
+                "peak_hz": _sig(float(self.peak_hz[j])),
+                "peak_amplitude": _sig(float(self.peak_amplitude[j])),
+            }
+            levels = np.asarray(to.level_db)[:, j]
+            third[ch] = {
+                "nominal_hz": nominal,
+                "exact_hz": exact,
+                "level_db": [round(float(v), 2) if math.isfinite(v) else None for v in levels],
+                "reference": ref,
+                "reference_unit": self.unit,
+                "level": label,
+                "dropped": dropped,
+            }
+        return {"spectrum": spectrum, "third_octave": third}
+
+
+def signal_summary(
+    data: Any,
+    dt: float,
+    unit: str,
+    reference: float | None = None,
+    f_min: float = 1.0,
+    f_max: float = 1000.0,
+    window: str = "hann",
+) -> SignalSpectra:
+    """Amplitude spectrum, its peak, and one-third-octave levels of every channel of a signal.
+
+    Parameters
+    ----------
+    data : array_like, shape (n_samples,) or (n_samples, n_channels)
+        Uniformly sampled signal in ``unit``.
+    dt : float
+        Sampling interval in s.
+    unit : str
+        Unit of the values; chooses the level reference (:func:`level_reference`) unless ``reference``
+        is given.
+    reference : float, optional
+        Level reference in ``unit``.
+    f_min, f_max : float
+        Nominal band range in Hz (bands the record cannot resolve are dropped and listed, see
+        :func:`third_octave_levels`).
+    window : {"hann", "rect"}
+        Window of the amplitude spectrum (the band levels always use the Parseval-exact rect window).
+
+    Returns
+    -------
+    SignalSpectra
+    """
+    arr = _as_signal(data, "data")
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    ref = level_reference(unit) if reference is None else float(reference)
+    spec = amplitude_spectrum(arr, dt, window=window)
+    amp = spec.amplitude
+    if amp.shape[0] > 1:
+        k = 1 + np.argmax(amp[1:], axis=0)
+    else:
+        k = np.zeros(amp.shape[1], dtype=int)
+    peak_hz = spec.frequency_hz[k]
+    peak_amp = amp[k, np.arange(amp.shape[1])]
+    levels = third_octave_levels(arr, dt, reference=ref, f_min=f_min, f_max=f_max)
+    return SignalSpectra(unit=unit, spectrum=spec, third_octave=levels, peak_hz=peak_hz, peak_amplitude=peak_amp)

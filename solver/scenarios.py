@@ -28,6 +28,7 @@ from . import __version__
 from .impact import HalfSine, SampledForce, hammer_test
 from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
+from .postprocess import signal_summary
 from .schemas import (
     ImpactTestRequest,
     ImpactTestResult,
@@ -35,6 +36,8 @@ from .schemas import (
     ModalAnalysisResult,
     ProfileIrregularityModel,
     RandomIrregularityModel,
+    SignalAnalysisRequest,
+    SignalAnalysisResult,
     SimulationRequest,
     SimulationRunResult,
     TrackSpec,
@@ -56,6 +59,7 @@ __all__ = [
     "run",
     "run_impact_test",
     "run_modal_analysis",
+    "run_signal_analysis",
     "run_simulation",
     "run_with_series",
 ]
@@ -279,18 +283,43 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _signals(signals: dict[str, Signal], arrays: Arrays) -> dict[str, Any]:
-    """JSON summaries of the signals; their data go into ``arrays`` channel-major, (n_channels, n_samples)."""
+SPECTRUM_FREQUENCY_ARRAY = "spectrum_frequency_hz"
+
+
+def spectrum_array_name(signal: str) -> str:
+    """Name of the stored full amplitude spectra of ``signal``."""
+    return f"{signal}_spectrum"
+
+
+def _signals(
+    signals: dict[str, Signal],
+    arrays: Arrays,
+    dt: float,
+    reference: float | None = None,
+    f_min: float = 1.0,
+    f_max: float = 1000.0,
+) -> dict[str, Any]:
+    """JSON summaries of the signals (statistics, spectrum peak, one-third-octave levels per channel).
+
+    Their data go into ``arrays`` channel-major, (n_channels, n_samples); the full amplitude spectra as
+    ``<name>_spectrum``, (n_channels, n_freq), over the shared ``spectrum_frequency_hz``.
+    """
     out = {}
     for name, sig in signals.items():
-        data = np.ascontiguousarray(np.asarray(sig.data, dtype=float).T)
+        raw = np.asarray(sig.data, dtype=float)
+        data = np.ascontiguousarray(raw.T)
         arrays[name] = data
+        spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max)
+        arrays.setdefault(SPECTRUM_FREQUENCY_ARRAY, np.asarray(spectra.spectrum.frequency_hz, dtype=float))
+        arrays[spectrum_array_name(name)] = np.ascontiguousarray(spectra.spectrum.amplitude.T)
         out[name] = {
             "unit": sig.unit,
             "channels": list(sig.channels),
             "stats": sig.stats(),
             "array": name,
             "shape": list(data.shape),
+            **spectra.channel_summaries(list(sig.channels)),
+            "spectrum_array": spectrum_array_name(name),
         }
     return out
 
@@ -357,11 +386,11 @@ def run_simulation_with_series(request: SimulationRequest, progress: Progress = 
         trace_memory=False,
     )
     arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
-    signals = _signals(r.signals, arrays)
+    dt_out = request.record_every * request.time_step
+    signals = _signals(r.signals, arrays, dt_out)
     timing = {k: float(r.timing[k]) for k in ("simulated_s", "steps", "real_time_factor")}
     timing["setup_s"] = float(r.timing["setup_s"]) + t_prep
     timing["wall_s"] = time.perf_counter() - t0
-    dt_out = request.record_every * request.time_step
     result = {
         "signals": signals,
         "time": {"array": "time", "samples": int(r.time.size), "interval_s": dt_out},
@@ -401,7 +430,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
         progress=progress,
     )
     arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
-    signals = _signals(r.signals, arrays)
+    signals = _signals(r.signals, arrays, request.record_every * request.time_step)
     labels = list(r.frf)
     freq = np.asarray(r.frf[labels[0]]["frequency_hz"], dtype=float)
     arrays["frf_frequency_hz"] = freq
@@ -443,6 +472,41 @@ def run_impact_test(request: ImpactTestRequest, progress: Progress = _no_progres
     return run_impact_test_with_series(request, progress)[0]
 
 
+def run_signal_analysis_with_series(
+    request: SignalAnalysisRequest, progress: Progress = _no_progress
+) -> tuple[dict, Arrays]:
+    """Spectrum summary and one-third-octave levels of a measured signal (:class:`SignalAnalysisResult`)."""
+    progress(0.0, "spectra and one-third-octave levels")
+    dt = request.resolved_time_step
+    n = request.n_samples
+    t0 = 0.0 if request.time is None else float(request.time[0])
+    names = list(request.channels)
+    data = np.column_stack([np.asarray(request.channels[k], dtype=float) for k in names])
+    arrays: Arrays = {"time": t0 + np.arange(n) * dt if request.time is None else np.asarray(request.time, float)}
+    sig = Signal(request.name, request.unit, names, data)
+    signals = _signals({request.name: sig}, arrays, dt, request.reference, request.f_min, request.f_max)
+    result = {
+        "signals": signals,
+        "time": {"array": "time", "samples": n, "interval_s": dt},
+        "quantity": request.quantity,
+        "arrays": {name: list(a.shape) for name, a in arrays.items()},
+        "units": {"time": "s", "signal": request.unit, "frequency": "Hz"},
+        "solver_version": __version__,
+    }
+    progress(1.0, "done")
+    return SignalAnalysisResult.model_validate(result).model_dump(mode="json"), arrays
+
+
+def run_signal_analysis(request: SignalAnalysisRequest, progress: Progress = _no_progress) -> dict[str, Any]:
+    return run_signal_analysis_with_series(request, progress)[0]
+
+
+def estimate_signal_analysis_cost(request: SignalAnalysisRequest) -> dict[str, float]:
+    """Seconds on one core: a few FFTs of the record plus storing the arrays (about 0.1 µs per value)."""
+    values = request.n_samples * len(request.channels)
+    return {"seconds": 0.01 + 1e-7 * values, "values": float(values)}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A kind of job: its request model, its runner and its cost estimate.
@@ -470,6 +534,13 @@ SCENARIOS: dict[str, Scenario] = {
     ),
     "impact_test": Scenario(
         "impact_test", ImpactTestRequest, run_impact_test, estimate_impact_cost, run_impact_test_with_series
+    ),
+    "signal_analysis": Scenario(
+        "signal_analysis",
+        SignalAnalysisRequest,
+        run_signal_analysis,
+        estimate_signal_analysis_cost,
+        run_signal_analysis_with_series,
     ),
 }
 

@@ -89,7 +89,8 @@ def test_simulation_job_result_and_arrays_equal_the_cli(client, tmp_path):
     # the list of arrays: the time vector and one array per signal, flattened channel-major
     listing = client.get(f"/v1/jobs/{job['id']}/arrays").json()
     assert listing == {name: int(np.prod(shape)) for name, shape in result["arrays"].items()}
-    assert set(listing) == {"time", *result["signals"]}
+    spectra = {sig["spectrum_array"] for sig in result["signals"].values()}
+    assert set(listing) == {"time", "spectrum_frequency_hz", *result["signals"], *spectra}
     for name, values in cli_arrays.items():
         stored = client.get(f"/v1/jobs/{job['id']}/arrays/{name}").json()
         assert stored["total"] == values.size

@@ -1,0 +1,110 @@
+"""``/v1/jobs/{id}/signals/{name}`` and ``/v1/jobs/{id}/plots/{name}.(png|svg)``: a result's stored series,
+windowed and downsampled, and figures of them.  Same ownership rule as every job route (``VisibleJobDep``)."""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, HTTPException, Path, Query, Response, status
+from fastapi.responses import JSONResponse
+
+from ..deps import SessionDep, VisibleJobDep
+from ..schemas import ErrorOut, SignalWindow
+from ..services import plots as plot_service
+from ..services import signals as signal_service
+
+router = APIRouter(prefix="/v1/jobs", tags=["results"], responses={401: {"model": ErrorOut}})
+
+Channel = Annotated[str | None, Query(max_length=200, description="One channel (e.g. 'w1L'); omitted: all")]
+
+
+def _http(exc: Exception) -> HTTPException:
+    if isinstance(exc, signal_service.BadRange):
+        return HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc))
+    return HTTPException(status.HTTP_404_NOT_FOUND, str(exc))
+
+
+@router.get(
+    "/{job_id}/signals/{name}",
+    response_model=SignalWindow,
+    responses={
+        200: {"content": {"text/csv": {}}, "description": "JSON (SignalWindow) or, with format=csv, CSV"},
+        404: {"model": ErrorOut, "description": "Unknown job, no result, unknown signal or channel"},
+        422: {"model": ErrorOut, "description": "Bad time range or max_points"},
+    },
+    summary="A stored time series: time window, one channel or all, min/max downsampling, JSON or CSV",
+)
+def read_signal(
+    job: VisibleJobDep,
+    session: SessionDep,
+    name: Annotated[str, Path(max_length=200, description="Signal name, a key of the result's 'signals'")],
+    channel: Channel = None,
+    start: Annotated[float | None, Query(description="Window start time, s (inclusive)")] = None,
+    end: Annotated[float | None, Query(description="Window end time, s (inclusive)")] = None,
+    max_points: Annotated[
+        int | None,
+        Query(
+            ge=2,
+            le=signal_service.MAX_POINTS,
+            description="Reduce to at most this many samples for display, keeping each bucket's min and max",
+        ),
+    ] = None,
+    format: Annotated[Literal["json", "csv"], Query(description="Response format")] = "json",
+) -> Any:
+    try:
+        series = signal_service.read_series(session, job, name, channel, start, end, max_points)
+    except (signal_service.NotFound, signal_service.BadRange) as exc:
+        raise _http(exc) from None
+    if format == "csv":
+        stem = re.sub(r"[^A-Za-z0-9._-]+", "_", f"{name}-{channel}" if channel else name)
+        filename = f"{job.id}-{stem}.csv"
+        return Response(
+            series.as_csv(),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+        )
+    return JSONResponse(series.as_json())
+
+
+@router.get(
+    "/{job_id}/plots/{filename}",
+    response_class=Response,
+    responses={
+        200: {"content": {"image/png": {}, "image/svg+xml": {}}, "description": "The figure"},
+        404: {"model": ErrorOut, "description": "Unknown job, no result, unknown signal/channel, no mode shapes"},
+        422: {"model": ErrorOut, "description": "Bad file name or parameters"},
+    },
+    summary="A figure of the stored result: <signal>.png|svg (time, spectrum, third_octave) or mode_shapes",
+    description=(
+        "`<signal>.png` or `.svg` with `kind=time` (time history), `spectrum` (amplitude spectrum) or "
+        "`third_octave` (one-third-octave band levels, reference in the axis label). For modal-analysis jobs "
+        "`mode_shapes.png|svg` draws the first `modes` flexural mode shapes from the result's grid (404 when "
+        "the job was submitted without `mode_shape_grid`). Rendered from stored data only."
+    ),
+)
+def read_plot(
+    job: VisibleJobDep,
+    session: SessionDep,
+    filename: Annotated[str, Path(max_length=210, description="'<signal>.png', '<signal>.svg', 'mode_shapes.png'")],
+    kind: Annotated[plot_service.PlotKind, Query(description="What to draw of a signal")] = "time",
+    channel: Channel = None,
+    theory: Annotated[
+        Literal["mindlin", "kirchhoff"] | None, Query(description="mode_shapes: theory (default: the first)")
+    ] = None,
+    modes: Annotated[int, Query(ge=1, le=12, description="mode_shapes: number of flexural modes")] = 6,
+    width: Annotated[int | None, Query(ge=200, le=4000, description="Image width, px (SVG: 1 px = 1/100 in)")] = None,
+    height: Annotated[int | None, Query(ge=150, le=4000, description="Image height, px")] = None,
+) -> Response:
+    name, dot, ext = filename.rpartition(".")
+    if not dot or ext not in plot_service.MEDIA_TYPES or not name:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, f"{filename!r}: expected <name>.png or <name>.svg")
+    fmt: plot_service.PlotFormat = ext  # type: ignore[assignment]
+    try:
+        if name == "mode_shapes" and job.kind == "modal_analysis":
+            image = plot_service.mode_shape_plot(session, job, fmt, theory, modes, width or 900, height or 600)
+        else:
+            image = plot_service.signal_plot(session, job, name, kind, fmt, channel, width or 800, height or 450)
+    except (signal_service.NotFound, signal_service.BadRange) as exc:
+        raise _http(exc) from None
+    return Response(image, media_type=plot_service.MEDIA_TYPES[fmt])

@@ -1,0 +1,181 @@
+"""Figures of a job's stored result, rendered in the API process with matplotlib's Agg backend (headless).
+
+Only stored data are drawn: the time series and full spectra from the array store, the one-third-octave
+levels and mode shapes from the JSON result.  Nothing is recomputed here (no physics in the service).
+Figures are built with :class:`matplotlib.figure.Figure` (no pyplot global state); a lock serialises the
+rendering because matplotlib does not promise thread safety and FastAPI runs sync routes in a thread pool.
+"""
+
+from __future__ import annotations
+
+import io
+import threading
+from typing import Any, Literal
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from .. import arrays as array_service
+from ..models import Job
+from .signals import NotFound, read_series, result_or_404, select_channels, signal_info
+
+PlotKind = Literal["time", "spectrum", "third_octave"]
+PlotFormat = Literal["png", "svg"]
+MEDIA_TYPES = {"png": "image/png", "svg": "image/svg+xml"}
+DPI = 100
+LEGEND_MAX = 8
+
+_LOCK = threading.Lock()
+
+
+def _figure(width: int, height: int) -> Any:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
+
+
+def _render(fig: Any, fmt: PlotFormat) -> bytes:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_svg import FigureCanvasSVG
+
+    buf = io.BytesIO()
+    canvas = FigureCanvasAgg(fig) if fmt == "png" else FigureCanvasSVG(fig)
+    # No bbox_inches="tight": the image has exactly the requested size in pixels.
+    canvas.print_figure(buf, format=fmt, dpi=DPI)
+    return buf.getvalue()
+
+
+def _legend(ax: Any, n: int) -> None:
+    if 1 < n <= LEGEND_MAX:
+        ax.legend(fontsize="small", loc="best")
+
+
+def signal_plot(
+    session: Session,
+    job: Job,
+    name: str,
+    kind: PlotKind,
+    fmt: PlotFormat,
+    channel: str | None = None,
+    width: int = 800,
+    height: int = 450,
+) -> bytes:
+    """Time history, amplitude spectrum or one-third-octave levels of signal ``name`` (one or all channels)."""
+    result = result_or_404(session, job)
+    info = signal_info(result, job, name)
+    rows = select_channels(info, name, channel)
+    channels = [info["channels"][r] for r in rows]
+    unit = info["unit"]
+    if kind != "time" and not {"spectrum", "third_octave"} <= info.keys():
+        raise NotFound(f"job {job.id} was computed before spectra were stored; resubmit it with ?force=true")
+    title = f"{name.replace('_', ' ')} — job {job.id[:8]}"
+    if kind == "time":
+        series = read_series(session, job, name, channel, max_points=max(4, 4 * width * len(rows)))
+        with _LOCK:
+            fig = _figure(width, height)
+            ax = fig.add_subplot()
+            for j, ch in enumerate(series.channels):
+                ax.plot(series.time, series.values[j], lw=0.8, label=ch)
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel(f"{name} [{unit}]")
+            ax.set_title(f"{title}: time history")
+            ax.grid(True, alpha=0.3)
+            _legend(ax, len(channels))
+            fig.tight_layout()
+            return _render(fig, fmt)
+    if kind == "spectrum":
+        array = info.get("spectrum_array")
+        freq = array_service.read_array(session, job.id, "spectrum_frequency_hz") if array else None
+        if freq is None:
+            raise NotFound(f"job {job.id} has no stored spectrum of {name!r}")
+        nf = freq.size
+        amps = [array_service.read_array(session, job.id, array, r * nf, (r + 1) * nf) for r in rows]
+        window = next(iter(info["spectrum"].values()))["window"]
+        with _LOCK:
+            fig = _figure(width, height)
+            ax = fig.add_subplot()
+            for ch, amp in zip(channels, amps, strict=True):
+                ax.plot(freq[1:], np.maximum(amp[1:], np.finfo(float).tiny), lw=0.8, label=ch)
+            ax.set_yscale("log")
+            ax.set_xlabel("frequency [Hz]")
+            ax.set_ylabel(f"amplitude [{unit}]")
+            ax.set_title(f"{title}: amplitude spectrum ({window} window)")
+            ax.grid(True, which="both", alpha=0.3)
+            _legend(ax, len(channels))
+            fig.tight_layout()
+            return _render(fig, fmt)
+    blocks = [info["third_octave"][ch] for ch in channels]
+    nominal = blocks[0]["nominal_hz"]
+    if not nominal:
+        raise NotFound(f"the record of {name!r} is too short for any one-third-octave band (all dropped)")
+    with _LOCK:
+        fig = _figure(width, height)
+        ax = fig.add_subplot()
+        x = np.arange(len(nominal))
+        bar = 0.8 / len(blocks)
+        for j, (ch, block) in enumerate(zip(channels, blocks, strict=True)):
+            levels = np.array([np.nan if v is None else v for v in block["level_db"]], dtype=float)
+            ax.bar(x - 0.4 + bar * (j + 0.5), levels, width=bar, label=ch)
+        ax.set_xticks(x, [f"{v:g}" for v in nominal], rotation=90, fontsize="small")
+        ax.set_xlabel("one-third-octave band, nominal mid-band frequency [Hz]")
+        ax.set_ylabel(blocks[0]["level"])
+        ax.set_title(f"{title}: one-third-octave levels")
+        ax.grid(True, axis="y", alpha=0.3)
+        finite = [v for b in blocks for v in b["level_db"] if v is not None]
+        if finite:
+            ax.set_ylim(min(finite) - 10, max(finite) + 5)
+        _legend(ax, len(channels))
+        fig.tight_layout()
+        return _render(fig, fmt)
+
+
+def mode_shape_plot(
+    session: Session,
+    job: Job,
+    fmt: PlotFormat,
+    theory: str | None = None,
+    modes: int = 6,
+    width: int = 900,
+    height: int = 600,
+) -> bytes:
+    """Contours of the first ``modes`` flexural mode shapes w(x, y) of a modal analysis, from its stored grid."""
+    result = result_or_404(session, job)
+    per_theory = result.get("results") if job.kind == "modal_analysis" else None
+    if not isinstance(per_theory, dict) or not per_theory:
+        raise NotFound(f"job {job.id} is a {job.kind} job: mode shapes exist for modal_analysis jobs only")
+    theory = theory or next(iter(per_theory))
+    if theory not in per_theory:
+        raise NotFound(f"job {job.id} has no {theory!r} results; theories: {sorted(per_theory)}")
+    res = per_theory[theory]
+    shapes = res.get("mode_shapes")
+    if not shapes:
+        raise NotFound(
+            f"job {job.id} has no mode shapes: submit the modal analysis with mode_shape_grid "
+            '(e.g. {"mode_shape_grid": {"nx": 31, "ny": 11}}) to plot them'
+        )
+    n_rigid = len(res["rigid_frequencies_hz"])
+    w = np.asarray(shapes["w"], dtype=float)[n_rigid:]  # rigid modes first in the stored grid
+    freqs = res["elastic_frequencies_hz"]
+    info = res["modes"]
+    count = min(modes, w.shape[0])
+    if count == 0:
+        raise NotFound(f"job {job.id} has no flexural mode shapes to plot")
+    x, y = np.asarray(shapes["x"]), np.asarray(shapes["y"])
+    n_cols = 2 if count > 1 else 1
+    n_rows = -(-count // n_cols)
+    with _LOCK:
+        fig = _figure(width, height)
+        for k in range(count):
+            ax = fig.add_subplot(n_rows, n_cols, k + 1)
+            shape = w[k]
+            lim = float(np.abs(shape).max()) or 1.0
+            cs = ax.contourf(x, y, shape, levels=np.linspace(-lim, lim, 21), cmap="RdBu_r")
+            ax.contour(x, y, shape, levels=[0.0], colors="k", linewidths=0.6)
+            m, n = info[k]["dominant_terms"]
+            ax.set_title(f"mode {k + 1}: {freqs[k]:.2f} Hz, (m, n) = ({m}, {n})", fontsize="small")
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize="x-small")
+            fig.colorbar(cs, ax=ax, shrink=0.8).ax.tick_params(labelsize="x-small")
+        fig.suptitle(f"{theory} slab mode shapes w (x [m] along, y [m] across; mass-normalised, m/kg^0.5)")
+        fig.tight_layout()
+        return _render(fig, fmt)

@@ -1,0 +1,70 @@
+"""solver.postprocess.signal_summary: the per-signal spectrum summary and one-third-octave levels that every
+simulation and impact-test result carries."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from solver.postprocess import level_reference, signal_summary
+from solver.scenarios import run_with_series
+
+
+def test_a_sine_lands_in_its_band_with_its_level_and_peak():
+    dt, n = 1e-3, 8000  # 8 s, df = 0.125 Hz; 40 Hz lies on a bin, inside the 40 Hz band
+    t = np.arange(n) * dt
+    amp = 0.02  # m/s^2
+    x = np.column_stack([amp * np.sin(2 * np.pi * 40.0 * t), 5.0 * np.sin(2 * np.pi * 100.0 * t)])
+    s = signal_summary(x, dt, "m/s^2")
+    blocks = s.channel_summaries(["a", "b"])
+    sp, to = blocks["spectrum"]["a"], blocks["third_octave"]["a"]
+    assert sp == {"window": "hann", "df_hz": 0.125, "peak_hz": 40.0, "peak_amplitude": pytest.approx(amp, rel=1e-6)}
+    assert blocks["spectrum"]["b"]["peak_hz"] == 100.0
+    assert to["reference"] == 1e-6 and to["reference_unit"] == "m/s^2" and to["level"] == "dB re 1e-06 m/s^2"
+    levels = dict(zip(to["nominal_hz"], to["level_db"], strict=True))
+    expected = 20 * math.log10(amp / math.sqrt(2) / 1e-6)  # rms of the sine re 1 µm/s²: 83.0 dB
+    assert levels[40.0] == pytest.approx(expected, abs=0.01)
+    assert all(v is None or v < expected - 60 for f, v in levels.items() if f != 40.0)  # only its own band
+    i = to["nominal_hz"].index(40.0)
+    assert to["exact_hz"][i] == pytest.approx(1000 * 10 ** (-14 / 10), rel=1e-6)
+    # 8 s resolves bands from f_m >= 4.32 * 3 / T = 1.62 Hz; the 500 Hz band's upper edge exceeds fs/2 = 500 Hz
+    assert to["dropped"] == {"too_few_bins": [1.0, 1.25, 1.6], "above_nyquist": [500.0, 630.0, 800.0, 1000.0]}
+    assert to["nominal_hz"][0] == 2.0 and to["nominal_hz"][-1] == 400.0
+    assert blocks["third_octave"]["b"]["dropped"] == to["dropped"]
+    assert s.spectrum.amplitude.shape == (n // 2 + 1, 2)
+
+
+def test_references_per_unit_and_an_explicit_one():
+    assert level_reference("m/s^2") == 1e-6 and level_reference("m") == 1e-12 and level_reference("N") == 1.0
+    assert level_reference("-") == 1.0
+    with pytest.raises(ValueError, match="no default level reference"):
+        level_reference("furlong")
+    x = np.sin(np.arange(2000) * 0.3)
+    s = signal_summary(x, 1e-3, "V", reference=1e-3)
+    assert s.channel_summaries(["v"])["third_octave"]["v"]["level"] == "dB re 0.001 V"
+
+
+def test_a_silent_channel_has_null_levels():
+    s = signal_summary(np.zeros((4000, 1)), 1e-3, "N")
+    block = s.channel_summaries(["quiet"])["third_octave"]["quiet"]
+    assert block["level_db"] and all(v is None for v in block["level_db"])
+    assert json.dumps(block)  # JSON-ready: no inf or nan
+
+
+@pytest.mark.slow
+def test_every_signal_of_the_default_simulation_is_summarised_and_the_json_stays_small():
+    result, arrays = run_with_series("simulation", {"speed": 22.22})
+    size = len(json.dumps(result))
+    assert size < 300_000, size
+    n_freq = arrays["spectrum_frequency_hz"].size
+    for name, sig in result["signals"].items():
+        assert set(sig["spectrum"]) == set(sig["third_octave"]) == set(sig["channels"]), name
+        assert arrays[sig["spectrum_array"]].shape == (len(sig["channels"]), n_freq)
+        for block in sig["third_octave"].values():
+            assert block["reference"] == level_reference(sig["unit"]) and block["reference_unit"] == sig["unit"]
+            assert len(block["nominal_hz"]) == len(block["exact_hz"]) == len(block["level_db"]) >= 15
+    acc = result["signals"]["slab_acceleration"]["third_octave"]
+    assert all(b["dropped"]["too_few_bins"][-1] < b["nominal_hz"][0] for b in acc.values())
