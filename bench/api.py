@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
-import platform
 import signal
 import socket
 import subprocess
@@ -31,20 +30,9 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import httpx  # noqa: E402
 import numpy as np  # noqa: E402
+from machine import describe  # noqa: E402  (bench/machine.py, this folder)
 
 REFERENCE: dict = {}  # the defaults are the reference slab (9.06 × 3.15 × 0.5 m, both theories, 20 modes)
-
-
-def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}; {platform.system()}"
 
 
 def free_port() -> int:
@@ -137,7 +125,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=20, help="modal jobs for the throughput figure")
     args = ap.parse_args()
 
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}")
     tmp = Path(tempfile.mkdtemp(prefix="cvfst-bench-"))
     os.environ.setdefault("CVFST_VAR_DIR", str(tmp / "var"))  # a fresh embedded setup unless told otherwise
     proc = None

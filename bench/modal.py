@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -26,6 +25,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
+from machine import describe  # noqa: E402  (bench/machine.py, this folder)
 
 from solver import Slab, modal_analysis  # noqa: E402
 from tests.reference.legendre_plate import default_degrees, reference_elastic_hz  # noqa: E402
@@ -119,10 +119,7 @@ def main() -> None:
     parser.add_argument("--fe-max-dof", type=int, default=500_000, help="largest FE mesh actually solved")
     args = parser.parse_args()
     slab = Slab()
-    print(
-        f"machine: {platform.machine()} {platform.processor()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}, NumPy {np.__version__}, BLAS threads 1"
-    )
+    print(f"machine: {describe()}; BLAS threads 1")
     print("slab: 9.06 x 3.15 x 0.5 m, first 20 elastic modes, free edges\n")
 
     def ref(theory, px=None, py=None):

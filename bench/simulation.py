@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -30,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import resource  # noqa: E402
 
 import numpy as np  # noqa: E402
+from machine import describe  # noqa: E402  (bench/machine.py, this folder)
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from solver.contact import ContactParameters  # noqa: E402
@@ -41,21 +41,6 @@ from solver.vehicle import Vehicle  # noqa: E402
 
 SPEED = 22.22  # m/s (80 km/h)
 TIME_STEP = 1e-4  # s
-
-
-def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{platform.machine()}, {cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}; "
-        f"NumPy {np.__version__}; {platform.system()}"
-    )
 
 
 def peak_rss_mb() -> float:
@@ -106,7 +91,7 @@ def main() -> None:
         core = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {core})
         pinned = f"core {core}"
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}")
     print(f"BLAS threads: 1 (OMP/OPENBLAS/MKL_NUM_THREADS); pinned to one core: {pinned}")
 
     t0 = time.perf_counter()
