@@ -48,6 +48,7 @@ __all__ = [
     "ThirdOctaveLevels",
     "WeightedLevel",
     "amplitude_spectrum",
+    "compare_runs",
     "downsample_minmax",
     "frf_accelerance",
     "insertion_loss",
@@ -631,6 +632,49 @@ def insertion_loss(levels_a: ThirdOctaveLevels, levels_b: ThirdOctaveLevels) -> 
         level_b_db=lb,
         reference=float(levels_a.reference),
     )
+
+
+def compare_runs(mindlin: dict[str, Any], kirchhoff: dict[str, Any]) -> dict[str, Any]:
+    """Thin-vs-thick differences of two runs' signal summaries (``result["signals"]`` of each theory).
+
+    Per signal and channel both runs have: each statistic (max, min, mean, rms, abs_max) of both, its
+    difference kirchhoff − mindlin and the relative difference (kirchhoff − mindlin) / |mindlin| (``None``
+    when the mindlin value is 0), and the one-third-octave level difference kirchhoff − mindlin in dB on the
+    bands both runs report (``None`` where either level is ``None``).  Pure: JSON-ready dicts in and out.
+    """
+    signals: dict[str, Any] = {}
+    for name, a in mindlin.items():
+        b = kirchhoff.get(name)
+        if b is None:
+            continue
+        channels: dict[str, Any] = {}
+        for ch in a["channels"]:
+            if ch not in b["stats"]:
+                continue
+            stats = {}
+            for key, va in a["stats"][ch].items():
+                vb = b["stats"][ch][key]
+                stats[key] = {
+                    "mindlin": va,
+                    "kirchhoff": vb,
+                    "difference": vb - va,
+                    "relative": (vb - va) / abs(va) if va != 0 else None,
+                }
+            ta, tb = a["third_octave"][ch], b["third_octave"][ch]
+            lb = dict(zip(tb["nominal_hz"], tb["level_db"], strict=True))
+            bands = [(f, la, lb[f]) for f, la in zip(ta["nominal_hz"], ta["level_db"], strict=True) if f in lb]
+            channels[ch] = {
+                "stats": stats,
+                "third_octave": {
+                    "nominal_hz": [f for f, _, _ in bands],
+                    "mindlin_db": [x for _, x, _ in bands],
+                    "kirchhoff_db": [y for _, _, y in bands],
+                    "difference_db": [None if x is None or y is None else y - x for _, x, y in bands],
+                },
+            }
+        level = next(iter(a["third_octave"].values()))["level"] if a["third_octave"] else ""
+        signals[name] = {"unit": a["unit"], "level": level, "channels": channels}
+    return {"difference": "kirchhoff - mindlin", "signals": signals}
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ from . import __version__
 from .impact import HalfSine, SampledForce, hammer_test
 from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
-from .postprocess import signal_summary
+from .postprocess import compare_runs, signal_summary
 from .schemas import (
     ImpactTestRequest,
     ImpactTestResult,
@@ -231,7 +231,8 @@ def _step_seconds(rail_modes: int) -> float:
 
 
 def estimate_simulation_cost(request: SimulationRequest) -> dict[str, float]:
-    """Seconds on one core: set-up (modal analysis, irregularity, static equilibrium) + steps × per-step cost."""
+    """Seconds on one core: set-up (modal analysis, irregularity, static equilibrium) + steps × per-step cost,
+    times the number of plate theories run."""
     sizes = _track_dofs(request.track)
     dofs = sizes["degrees_of_freedom"]
     steps = request.steps
@@ -243,9 +244,11 @@ def estimate_simulation_cost(request: SimulationRequest) -> dict[str, float]:
     n_out = steps // request.record_every + 1
     n_points = len(request.observe.points) if request.observe.points else 3
     values = n_out * simulation_channel_count(request.track, n_points)
-    seconds = setup + steps * per_step + 2e-8 * values  # storing the arrays (compression) included
+    runs = len(request.run_theories)  # each theory is a full run (same size: the slab modes are estimated alike)
+    seconds = runs * (setup + steps * per_step + 2e-8 * values)  # storing the arrays (compression) included
     return {
         "seconds": float(seconds),
+        "runs": float(runs),
         "steps": float(steps),
         "degrees_of_freedom": float(dofs),
         "rail_modes": float(sizes["rail_modes"]),
@@ -298,6 +301,7 @@ def _signals(
     reference: float | None = None,
     f_min: float = 1.0,
     f_max: float = 1000.0,
+    prefix: str = "",
 ) -> dict[str, Any]:
     """JSON summaries of the signals (statistics, spectrum peak, one-third-octave levels per channel).
 
@@ -308,18 +312,19 @@ def _signals(
     for name, sig in signals.items():
         raw = np.asarray(sig.data, dtype=float)
         data = np.ascontiguousarray(raw.T)
-        arrays[name] = data
+        stored = prefix + name
+        arrays[stored] = data
         spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max)
         arrays.setdefault(SPECTRUM_FREQUENCY_ARRAY, np.asarray(spectra.spectrum.frequency_hz, dtype=float))
-        arrays[spectrum_array_name(name)] = np.ascontiguousarray(spectra.spectrum.amplitude.T)
+        arrays[spectrum_array_name(stored)] = np.ascontiguousarray(spectra.spectrum.amplitude.T)
         out[name] = {
             "unit": sig.unit,
             "channels": list(sig.channels),
             "stats": sig.stats(),
-            "array": name,
+            "array": stored,
             "shape": list(data.shape),
             **spectra.channel_summaries(list(sig.channels)),
-            "spectrum_array": spectrum_array_name(name),
+            "spectrum_array": spectrum_array_name(stored),
         }
     return out
 
@@ -361,48 +366,89 @@ def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, 
 
 
 def run_simulation_with_series(request: SimulationRequest, progress: Progress = _no_progress) -> tuple[dict, Arrays]:
-    """Run a simulation request: the JSON result (:class:`SimulationRunResult`) and the time series."""
+    """Run a simulation request: the JSON result (:class:`SimulationRunResult`) and the time series.
+
+    With ``theories`` every theory runs on the same track, car and irregularity sample; the first one's run
+    is the top level (arrays ``<signal>``), each other one's is ``runs.<theory>`` (arrays
+    ``<theory>.<signal>``), and with both theories ``comparison`` holds the kirchhoff − mindlin differences.
+    """
     t0 = time.perf_counter()
-    progress(0.0, f"{request.theory} slab modal analysis")
-    track = request.track.to_track(request.theory, request.method)
-    tm = TrackModel(track)
+    theories = request.run_theories
     vehicle = Vehicle(request.vehicle.to_parameters())
-    place = car_placement(track, vehicle, request.speed, request.duration, request.observe.slab)
-    progress(0.0, "track irregularity")
-    irr, irr_info = _irregularity(request.irregularity, place.x_front_end + 1.0)
     points = None if request.observe.points is None else np.asarray(request.observe.points, dtype=float)
-    t_prep = time.perf_counter() - t0
-    r = simulate(
-        vehicle,
-        tm,
-        request.speed,
-        irr,
-        time_step=request.time_step,
-        duration=request.duration,
-        observe_slab=request.observe.slab,
-        slab_points=points,
-        output_interval=request.resolved_output_interval,
-        progress=progress,
-        trace_memory=False,
-    )
-    arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
     dt_out = request.record_every * request.time_step
-    signals = _signals(r.signals, arrays, dt_out)
-    timing = {k: float(r.timing[k]) for k in ("simulated_s", "steps", "real_time_factor")}
-    timing["setup_s"] = float(r.timing["setup_s"]) + t_prep
-    timing["wall_s"] = time.perf_counter() - t0
+    arrays: Arrays = {}
+    runs: dict[str, dict[str, Any]] = {}
+    irr = irr_info = None
+    for k, theory in enumerate(theories):
+        t_run = time.perf_counter()
+
+        def step_progress(fraction: float, message: str, k: int = k, theory: str = theory) -> None:
+            label = f"{theory}: {message}" if len(theories) > 1 else message
+            progress((k + fraction) / len(theories), label)
+
+        step_progress(0.0, f"{theory} slab modal analysis")
+        track = request.track.to_track(theory, request.method)
+        tm = TrackModel(track)
+        if irr_info is None:
+            # One irregularity sample for every theory (the placement depends on the geometry only).
+            place = car_placement(track, vehicle, request.speed, request.duration, request.observe.slab)
+            step_progress(0.0, "track irregularity")
+            irr, irr_info = _irregularity(request.irregularity, place.x_front_end + 1.0)
+        t_prep = time.perf_counter() - t_run
+        r = simulate(
+            vehicle,
+            tm,
+            request.speed,
+            irr,
+            time_step=request.time_step,
+            duration=request.duration,
+            observe_slab=request.observe.slab,
+            slab_points=points,
+            output_interval=request.resolved_output_interval,
+            progress=step_progress,
+            trace_memory=False,
+        )
+        t = np.asarray(r.time, dtype=float)
+        if "time" not in arrays:
+            arrays["time"] = t
+        elif t.shape != arrays["time"].shape:  # pragma: no cover - same geometry, same step: same record
+            raise RuntimeError(f"the {theory} run recorded {t.size} samples, the first {arrays['time'].size}")
+        prefix = "" if k == 0 else f"{theory}."
+        timing = {key: float(r.timing[key]) for key in ("simulated_s", "steps", "real_time_factor")}
+        timing["setup_s"] = float(r.timing["setup_s"]) + t_prep
+        timing["wall_s"] = time.perf_counter() - t_run
+        runs[theory] = {
+            "signals": _signals(r.signals, arrays, dt_out, prefix=prefix),
+            "model": _plain(
+                {**r.model, "theory": theory, "speed": request.speed, "time_step": request.time_step, "vehicle_dof": 35}
+            ),
+            "timing": timing,
+        }
+    first = runs[theories[0]]
+    if len(theories) == 1:
+        first["timing"]["wall_s"] = time.perf_counter() - t0
+    else:
+        first["timing"]["total_wall_s"] = time.perf_counter() - t0
     result = {
-        "signals": signals,
-        "time": {"array": "time", "samples": int(r.time.size), "interval_s": dt_out},
-        "model": _plain({**r.model, "speed": request.speed, "time_step": request.time_step, "vehicle_dof": 35}),
-        "timing": timing,
+        **first,
+        "time": {"array": "time", "samples": int(arrays["time"].size), "interval_s": dt_out},
         "irregularity": _plain(irr_info),
         "arrays": {name: list(a.shape) for name, a in arrays.items()},
         "units": {"time": "s", "force": "N", "displacement": "m (z positive down)", "acceleration": "m/s^2"},
         "solver_version": __version__,
     }
+    if request.theories is not None:
+        result["theories"] = theories
+        result["runs"] = {theory: runs[theory] for theory in theories[1:]} or None
+        if {"mindlin", "kirchhoff"} <= runs.keys():
+            result["comparison"] = compare_runs(runs["mindlin"]["signals"], runs["kirchhoff"]["signals"])
     progress(1.0, "done")
-    return SimulationRunResult.model_validate(result).model_dump(mode="json"), arrays
+    out = SimulationRunResult.model_validate(result).model_dump(mode="json")
+    for key in ("theories", "runs", "comparison"):  # multi-theory blocks only
+        if out[key] is None:
+            del out[key]
+    return out, arrays
 
 
 def run_simulation(request: SimulationRequest, progress: Progress = _no_progress) -> dict[str, Any]:

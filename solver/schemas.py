@@ -18,10 +18,12 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    SerializerFunctionWrapHandler,
     ValidationError,
     ValidationInfo,
     create_model,
     field_validator,
+    model_serializer,
     model_validator,
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -727,6 +729,11 @@ class SimulationRequest(_Strict):
     speed: float = Field(..., gt=0, le=150, description="Running speed, m/s (22.22 m/s = 80 km/h)")
     track: TrackSpec = Field(default_factory=TrackSpec)
     theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
+    theories: list[Literal["mindlin", "kirchhoff"]] | None = Field(
+        None,
+        description="Instead of 'theory': run each of these plate theories on the same irregularity sample "
+        "(e.g. ['mindlin', 'kirchhoff'], the thin-vs-thick comparison); the first is the result's top level",
+    )
     method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
     irregularity: Irregularity = Field(
         default_factory=RandomIrregularityModel,
@@ -745,6 +752,33 @@ class SimulationRequest(_Strict):
     observe: ObserveModel = Field(default_factory=ObserveModel)
 
     @model_validator(mode="after")
+    def _one_theory_field(self) -> SimulationRequest:
+        if self.theories is None:
+            return self
+        if "theory" in self.model_fields_set:
+            raise _invalid(("theories",), "give either 'theory' or 'theories', not both")
+        if not self.theories:
+            raise _invalid(("theories",), "must name at least one plate theory ('mindlin', 'kirchhoff')")
+        if len(set(self.theories)) != len(self.theories):
+            raise _invalid(("theories",), f"theories must not repeat, got {self.theories}")
+        # The first theory is the primary run: 'theory' mirrors it.
+        object.__setattr__(self, "theory", self.theories[0])
+        return self
+
+    @model_serializer(mode="wrap")
+    def _canonical(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # One of 'theory' / 'theories' in the dumped (canonical) request, so that it validates again.
+        data = handler(self)
+        if isinstance(data, dict):
+            data.pop("theory" if self.theories is not None else "theories", None)
+        return data
+
+    @property
+    def run_theories(self) -> list[str]:
+        """The plate theories to run, the primary (top-level) one first."""
+        return list(self.theories) if self.theories is not None else [self.theory]
+
+    @model_validator(mode="after")
     def _runnable(self) -> SimulationRequest:
         track = self.track.to_track(self.theory, self.method)
         obs = self.observe
@@ -757,7 +791,8 @@ class SimulationRequest(_Strict):
             car_placement(track, vehicle, self.speed, self.duration, obs.slab)
         except ValueError as exc:
             raise _invalid(("duration",) if self.duration is not None else ("track", "n_slabs"), str(exc)) from None
-        _check_step(track, self.time_step, vehicle, rails=True)
+        for theory in self.run_theories:
+            _check_step(self.track.to_track(theory, self.method), self.time_step, vehicle, rails=True)
         if self.output_interval is not None and self.output_interval < self.time_step:
             raise _invalid(
                 ("output_interval",), f"{self.output_interval:g} s is shorter than time_step {self.time_step:g} s"
@@ -953,11 +988,58 @@ class SeriesInfo(BaseModel):
     interval_s: float = Field(..., description="Sampling interval, s")
 
 
+class TheoryRun(BaseModel):
+    """One plate theory's run of a multi-theory simulation (arrays named ``<theory>.<signal>``)."""
+
+    signals: dict[str, SignalSummary]
+    model: dict[str, Any]
+    timing: dict[str, float]
+
+
+class StatDifference(BaseModel):
+    mindlin: float
+    kirchhoff: float
+    difference: float = Field(..., description="kirchhoff − mindlin, in the signal's unit")
+    relative: float | None = Field(..., description="(kirchhoff − mindlin) / |mindlin|; null when mindlin is 0")
+
+
+class BandDifference(BaseModel):
+    nominal_hz: list[float] = Field(..., description="Bands both runs report")
+    mindlin_db: list[float | None]
+    kirchhoff_db: list[float | None]
+    difference_db: list[float | None] = Field(..., description="kirchhoff − mindlin, dB; null if either is null")
+
+
+class ChannelComparison(BaseModel):
+    stats: dict[str, StatDifference] = Field(..., description="max, min, mean, rms, abs_max")
+    third_octave: BandDifference
+
+
+class SignalComparison(BaseModel):
+    unit: str
+    level: str = Field(..., description="Reference of the band levels, e.g. 'dB re 1e-06 m/s^2'")
+    channels: dict[str, ChannelComparison]
+
+
+class TheoryComparison(BaseModel):
+    difference: Literal["kirchhoff - mindlin"] = "kirchhoff - mindlin"
+    signals: dict[str, SignalComparison]
+
+
 class SimulationRunResult(BaseModel):
     signals: dict[str, SignalSummary]
     time: SeriesInfo
     model: dict[str, Any] = Field(..., description="Degrees of freedom, modes kept, stable step, placement")
     timing: dict[str, float] = Field(..., description="simulated_s, wall_s, setup_s, steps, real_time_factor")
+    theories: list[str] | None = Field(
+        None, description="Multi-theory request: the theories run; the top level is the first one's run"
+    )
+    runs: dict[str, TheoryRun] | None = Field(
+        None, description="Multi-theory request: the runs of the other theories (signals, model, timing)"
+    )
+    comparison: TheoryComparison | None = Field(
+        None, description="Both theories run: statistic and one-third-octave level differences, kirchhoff − mindlin"
+    )
     irregularity: dict[str, Any]
     arrays: dict[str, list[int]] = Field(..., description="Every stored array and its shape")
     units: dict[str, str]

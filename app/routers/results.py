@@ -51,13 +51,18 @@ def read_signal(
         ),
     ] = None,
     format: Annotated[Literal["json", "csv"], Query(description="Response format")] = "json",
+    theory: Annotated[
+        Literal["mindlin", "kirchhoff"] | None,
+        Query(description="Run of a multi-theory simulation (default: the result's top-level, first theory)"),
+    ] = None,
 ) -> Any:
     try:
-        series = signal_service.read_series(session, job, name, channel, start, end, max_points)
+        series = signal_service.read_series(session, job, name, channel, start, end, max_points, theory)
     except (signal_service.NotFound, signal_service.BadRange) as exc:
         raise _http(exc) from None
     if format == "csv":
-        stem = re.sub(r"[^A-Za-z0-9._-]+", "_", f"{name}-{channel}" if channel else name)
+        label = f"{theory}-{name}" if theory else name
+        stem = re.sub(r"[^A-Za-z0-9._-]+", "_", f"{label}-{channel}" if channel else label)
         filename = f"{job.id}-{stem}.csv"
         return Response(
             series.as_csv(),
@@ -90,7 +95,8 @@ def read_plot(
     kind: Annotated[plot_service.PlotKind, Query(description="What to draw of a signal")] = "time",
     channel: Channel = None,
     theory: Annotated[
-        Literal["mindlin", "kirchhoff"] | None, Query(description="mode_shapes: theory (default: the first)")
+        Literal["mindlin", "kirchhoff"] | None,
+        Query(description="mode_shapes: theory (default: the first); a signal: the run of a multi-theory simulation"),
     ] = None,
     modes: Annotated[int, Query(ge=1, le=12, description="mode_shapes: number of flexural modes")] = 6,
     width: Annotated[int | None, Query(ge=200, le=4000, description="Image width, px (SVG: 1 px = 1/100 in)")] = None,
@@ -104,7 +110,9 @@ def read_plot(
         if name == "mode_shapes" and job.kind == "modal_analysis":
             image = plot_service.mode_shape_plot(session, job, fmt, theory, modes, width or 900, height or 600)
         else:
-            image = plot_service.signal_plot(session, job, name, kind, fmt, channel, width or 800, height or 450)
+            image = plot_service.signal_plot(
+                session, job, name, kind, fmt, channel, width or 800, height or 450, theory=theory
+            )
     except (signal_service.NotFound, signal_service.BadRange) as exc:
         raise _http(exc) from None
     return Response(image, media_type=plot_service.MEDIA_TYPES[fmt])

@@ -59,18 +59,20 @@ def signal_plot(
     channel: str | None = None,
     width: int = 800,
     height: int = 450,
+    theory: str | None = None,
 ) -> bytes:
-    """Time history, amplitude spectrum or one-third-octave levels of signal ``name`` (one or all channels)."""
+    """Time history, amplitude spectrum or one-third-octave levels of signal ``name`` (one or all channels);
+    ``theory`` selects the run of a multi-theory simulation (default: the top-level one)."""
     result = result_or_404(session, job)
-    info = signal_info(result, job, name)
+    info = signal_info(result, job, name, theory)
     rows = select_channels(info, name, channel)
     channels = [info["channels"][r] for r in rows]
     unit = info["unit"]
     if kind != "time" and not {"spectrum", "third_octave"} <= info.keys():
         raise NotFound(f"job {job.id} was computed before spectra were stored; resubmit it with ?force=true")
-    title = f"{name.replace('_', ' ')} — job {job.id[:8]}"
+    title = f"{name.replace('_', ' ')}{f' ({theory})' if theory else ''} — job {job.id[:8]}"
     if kind == "time":
-        series = read_series(session, job, name, channel, max_points=max(4, 4 * width * len(rows)))
+        series = read_series(session, job, name, channel, max_points=max(4, 4 * width * len(rows)), theory=theory)
         with _LOCK:
             fig = _figure(width, height)
             ax = fig.add_subplot()

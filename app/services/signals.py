@@ -83,8 +83,22 @@ def result_or_404(session: Session, job: Job) -> dict[str, Any]:
     return result
 
 
-def signal_info(result: dict[str, Any], job: Job, name: str) -> dict[str, Any]:
+def primary_theory(result: dict[str, Any]) -> str | None:
+    """The plate theory of a result's top-level signals (None for results without one)."""
+    model = result.get("model")
+    theory = model.get("theory") if isinstance(model, dict) else None
+    return theory if isinstance(theory, str) else None
+
+
+def signal_info(result: dict[str, Any], job: Job, name: str, theory: str | None = None) -> dict[str, Any]:
+    """The summary of signal ``name``: of the top-level run, or of ``runs.<theory>`` of a multi-theory result."""
     signals = result.get("signals")
+    if theory is not None and theory != primary_theory(result):
+        runs = result.get("runs") if isinstance(result.get("runs"), dict) else {}
+        if theory not in runs:
+            have = [t for t in (result.get("theories") or [primary_theory(result)]) if t]
+            raise NotFound(f"job {job.id} ({job.kind}) has no {theory} run; theories: {have}")
+        signals = runs[theory].get("signals")
     if not isinstance(signals, dict) or name not in signals:
         known = sorted(signals) if isinstance(signals, dict) else []
         raise NotFound(f"job {job.id} ({job.kind}) has no signal {name!r}; known: {known}")
@@ -108,6 +122,7 @@ def read_series(
     start: float | None = None,
     end: float | None = None,
     max_points: int | None = None,
+    theory: str | None = None,
 ) -> Series:
     """The samples of signal ``name`` with ``start ≤ t ≤ end`` (s), optionally reduced to ≤ ``max_points``.
 
@@ -116,7 +131,7 @@ def read_series(
     returned for all channels, so every channel's extremes survive and at most ``max_points`` rows result.
     """
     result = result_or_404(session, job)
-    info = signal_info(result, job, name)
+    info = signal_info(result, job, name, theory)
     rows = select_channels(info, name, channel)
     for label, v in (("start", start), ("end", end)):
         if v is not None and not math.isfinite(v):
