@@ -18,7 +18,7 @@ from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .kinds import public_scenarios
-from .routers import jobs, ops, presets, results, scenarios
+from .routers import jobs, ops, presets, results, scenarios, studies
 from .settings import get_settings
 
 log = logging.getLogger("cvfst.api")
@@ -131,6 +131,7 @@ def create_app() -> FastAPI:
     )
     app.include_router(scenarios.build_router())
     app.include_router(jobs.router)
+    app.include_router(studies.router)
     app.include_router(results.router)
     app.include_router(presets.router)
     app.include_router(ops.router)

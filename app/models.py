@@ -56,9 +56,34 @@ class Job(Base):
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
     duration_seconds: Mapped[float | None] = mapped_column(Float)  # run time of the successful attempt
 
+    # A child of a parameter study (None for a standalone job): its study and position in the design list.
+    study_id: Mapped[str | None] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    study_index: Mapped[int | None] = mapped_column(Integer)
+    # Key results of a study child, extracted from its result once (see app.services.studies).
+    summary: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+
     result: Mapped[Result | None] = relationship(back_populates="job", uselist=False, lazy="raise")
 
     __table_args__ = (Index("ix_jobs_status_heartbeat", "status", "heartbeat_at"),)
+
+
+class Study(Base):
+    """A parameter study: a base request and its designs, each a child Job.  Its status is derived from the
+    children's (nothing to keep in step); ``cancelled_at`` records a cancellation of the whole study."""
+
+    __tablename__ = "studies"
+
+    id: Mapped[str] = mapped_column(String(36), primary_key=True, default=new_id)
+    owner: Mapped[str | None] = mapped_column(String(64), index=True)
+    name: Mapped[str | None] = mapped_column(String(200))
+    kind: Mapped[str] = mapped_column(String(64))
+    base: Mapped[dict[str, Any]] = mapped_column(JSON)  # canonical base request
+    spec: Mapped[dict[str, Any]] = mapped_column(JSON)  # overrides, grid, labels as submitted; expanded designs
+    idempotency_key: Mapped[str | None] = mapped_column(String(400), unique=True)
+    designs: Mapped[int] = mapped_column(Integer)
+    estimate_seconds: Mapped[float | None] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, index=True)
+    cancelled_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
 
 
 class Result(Base):

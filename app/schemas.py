@@ -61,6 +61,8 @@ class JobOut(BaseModel):
     finished_at: datetime | None = None
     heartbeat_at: datetime | None = None
     duration_seconds: float | None = Field(None, description="Run time of the successful attempt, s")
+    study_id: str | None = Field(None, description="The parameter study this job is a design of, if any")
+    study_index: int | None = Field(None, description="Its position in the study's design list")
     links: Links
 
     @classmethod
@@ -83,6 +85,8 @@ class JobOut(BaseModel):
             finished_at=t(job.finished_at),
             heartbeat_at=t(job.heartbeat_at),
             duration_seconds=job.duration_seconds,
+            study_id=job.study_id,
+            study_index=job.study_index,
             links=links(job.id),
         )
 
@@ -138,3 +142,141 @@ class ErrorOut(BaseModel):
 
 def links(job_id: str) -> Links:
     return Links(self=f"/v1/jobs/{job_id}", result=f"/v1/jobs/{job_id}/result")
+
+
+# --------------------------------------------------------------------------------------------------
+# Parameter studies (``/v1/studies``)
+
+StudyStatus = Literal["queued", "running", "succeeded", "partial", "failed", "cancelled"]
+
+
+class StudyRequest(BaseModel):
+    """A parameter study: one base request and its variations, each run as a child job.
+
+    The designs are every entry of ``overrides`` (or one empty entry) combined with every point of the
+    ``grid`` (its cartesian product).  A key is a dotted path into the base request after its defaults are
+    filled in (``"slab.thickness"`` for a modal analysis, ``"track.slab.thickness"`` for a simulation; a
+    number indexes a list: ``"observe.points.0.0"``).
+    """
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "name": "thickness series",
+                    "kind": "modal_analysis",
+                    "base": {"slab": {"length": 9.06, "width": 3.15}, "theories": ["mindlin", "kirchhoff"]},
+                    "grid": {"slab.thickness": [0.2, 0.3, 0.4, 0.5]},
+                }
+            ]
+        },
+    )
+
+    name: str | None = Field(None, max_length=200, description="A label for people")
+    kind: str = Field(
+        ..., max_length=64, description="Scenario kind of every design: modal_analysis, simulation or impact_test"
+    )
+    base: dict[str, Any] = Field(default_factory=dict, description="A request body of that kind")
+    overrides: list[dict[str, Any]] | None = Field(
+        None, description="Designs as {dotted.path: value} overrides of the base", max_length=100_000
+    )
+    grid: dict[str, list[Any]] | None = Field(
+        None, description="{dotted.path: [values]}: every combination is a design", max_length=20
+    )
+    labels: list[str] | None = Field(None, description="One name per design (e.g. 'P1'), in design order")
+
+
+class StudyCounts(BaseModel):
+    queued: int = 0
+    running: int = 0
+    succeeded: int = 0
+    failed: int = 0
+    cancelled: int = 0
+
+
+class StudyLinks(BaseModel):
+    self: str
+    table: str = Field(..., description="The table of designs and key results (JSON or ?format=csv)")
+
+
+class StudyOut(BaseModel):
+    id: str
+    name: str | None
+    kind: str
+    status: StudyStatus = Field(
+        ...,
+        description="queued/running; succeeded (every child succeeded), partial (some failed), failed (all "
+        "failed), cancelled",
+    )
+    designs: int = Field(..., description="Number of child jobs")
+    counts: StudyCounts
+    progress: Progress
+    estimate_seconds: float | None = Field(None, description="Sum of the children's cost estimates, s")
+    created_at: datetime
+    finished_at: datetime | None = None
+    links: StudyLinks
+
+
+class StudyChild(BaseModel):
+    index: int
+    label: str | None
+    overrides: dict[str, Any]
+    job_id: str
+    status: JobStatus
+    progress: Progress
+    error: str | None = None
+
+
+class TableColumn(BaseModel):
+    key: str
+    label: str
+    unit: str
+    group: Literal["input", "size", "result"]
+
+
+class TableRow(BaseModel):
+    index: int
+    label: str | None
+    job_id: str
+    status: JobStatus
+    values: dict[str, float | str | None] = Field(..., description="Numbers (strings for text inputs)")
+
+
+class StudyTable(BaseModel):
+    columns: list[TableColumn]
+    rows: list[TableRow]
+
+
+class Axis(BaseModel):
+    key: str
+    label: str
+    unit: str
+
+
+class CurveSeries(BaseModel):
+    name: str
+    x: list[float | None]
+    y: list[float | None]
+
+
+class Curve(BaseModel):
+    key: str
+    title: str
+    x: Axis
+    y: Axis
+    series: list[CurveSeries]
+
+
+class StudyDetail(StudyOut):
+    children: list[StudyChild]
+    table: StudyTable = Field(..., description="One row per design; results of the children that succeeded")
+    curves: list[Curve]
+
+
+class StudyPage(BaseModel):
+    items: list[StudyOut]
+    total: int
+    limit: int
+    offset: int
+    next: str | None = None

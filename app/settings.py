@@ -26,6 +26,10 @@ class Settings(BaseSettings):
     api_keys: str = Field("", description="Comma-separated API keys; empty disables authentication")
     max_body_bytes: int = Field(1_000_000, description="Largest accepted request body, bytes")
     max_job_seconds: float = Field(600.0, description="Refuse requests whose cost estimate exceeds this, s")
+    max_study_designs: int = Field(5000, ge=1, description="Largest number of designs in one study")
+    max_study_seconds: float = Field(
+        250_000.0, description="Refuse studies whose summed cost estimate exceeds this (CPU seconds)"
+    )
     max_wait_seconds: float = Field(60.0, description="Upper bound of Prefer: wait=N, s")
 
     max_attempts: int = Field(3, ge=1, description="Runs of one job before it fails (worker lost)")

@@ -36,6 +36,7 @@ __all__ = [
     "presets",
     "request_sets",
     "simulation_request",
+    "study_request",
 ]
 
 DESIGN_WIDTH = 3.15
@@ -114,8 +115,32 @@ def designs() -> list[dict[str, Any]]:
     return out
 
 
+def _differences(base: Any, other: Any, path: str = "") -> dict[str, Any]:
+    """{dotted.path: value} where ``other`` differs from ``base`` (whole lists and new keys as one value)."""
+    if isinstance(base, dict) and isinstance(other, dict) and base.keys() == other.keys():
+        out: dict[str, Any] = {}
+        for k in base:
+            out.update(_differences(base[k], other[k], f"{path}{k}."))
+        return out
+    return {} if base == other else {path.rstrip("."): other}
+
+
+def study_request(kind: str, rows: list[dict[str, Any]], name: str) -> dict[str, Any]:
+    """A ``POST /v1/studies`` body whose designs are exactly these designs' request bodies: the reference
+    design's request as the base, each design as the paths where its request differs."""
+    key = "modal_analysis_request" if kind == "modal_analysis" else "simulation_request"
+    base = (modal_request if kind == "modal_analysis" else simulation_request)(REFERENCE_LENGTH, REFERENCE_THICKNESS)
+    return {
+        "name": name,
+        "kind": kind,
+        "base": base,
+        "overrides": [_differences(base, d[key]) for d in rows],
+        "labels": [d["name"] for d in rows],
+    }
+
+
 def request_sets(table: list[dict[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
-    """Named lists of request bodies for the paper's figures, to POST one by one."""
+    """Named lists of request bodies for the paper's figures, to POST one by one, or as one study (``study``)."""
     table = designs() if table is None else table
     by_series = {s: [d for d in table if d["series"] == s] for s in ("thickness", "length")}
     sets: dict[str, dict[str, Any]] = {}
@@ -129,6 +154,7 @@ def request_sets(table: list[dict[str, Any]] | None = None) -> dict[str, dict[st
             f"({series} series, free slab, both theories in each request)",
             "designs": [d["name"] for d in rows],
             "requests": [d["modal_analysis_request"] for d in rows],
+            "study": study_request("modal_analysis", rows, f"k_f vs mode order, {series} series (Figs. 13-16)"),
         }
         sets[f"size_effect_{series}"] = {
             "figures": "17-19",
@@ -138,6 +164,7 @@ def request_sets(table: list[dict[str, Any]] | None = None) -> dict[str, dict[st
             f"{eta} ({series} series, both theories in each request, same irregularity seed)",
             "designs": [d["name"] for d in rows],
             "requests": [d["simulation_request"] for d in rows],
+            "study": study_request("simulation", rows, f"size effect, {series} series (Figs. 17-19)"),
         }
     return sets
 

@@ -70,7 +70,12 @@ def heartbeat(session: Session, job_id: str, attempt: int, progress: tuple[float
 
 
 def succeed(
-    session: Session, job_id: str, attempt: int, result: dict[str, Any], arrays: dict[str, Any] | None = None
+    session: Session,
+    job_id: str,
+    attempt: int,
+    result: dict[str, Any],
+    arrays: dict[str, Any] | None = None,
+    summary: dict[str, Any] | None = None,
 ) -> bool:
     """running → succeeded, the result row and the result's arrays, in one transaction; False if the job
     was not ours (then nothing is stored)."""
@@ -87,6 +92,7 @@ def succeed(
             finished_at=now,
             heartbeat_at=now,
             duration_seconds=duration,
+            summary=summary,
         )
     )
     if res.rowcount != 1:

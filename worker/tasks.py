@@ -98,7 +98,7 @@ def run_job(self: Any, job_id: str) -> str:
             log.info("job %s not claimed (status %s): nothing to do", job_id, status)
             return f"skipped ({status})"
         job = session.get(Job, job_id)
-        kind, payload = job.kind, job.input
+        kind, payload, in_study = job.kind, job.input, job.study_id is not None
     log.info("job %s (%s) attempt %d started", job_id, kind, attempt)
     try:
         scenarios = public_scenarios()
@@ -128,8 +128,16 @@ def run_job(self: Any, job_id: str) -> str:
         with factory() as session:
             state.fail(session, job_id, attempt, f"the result is not valid JSON: {exc}")
         return "failed"
+    summary = None
+    if in_study:  # the key numbers of the study table, extracted once
+        from solver.studies import summarize
+
+        try:
+            summary = summarize(kind, result)
+        except Exception:  # the API fills it in later; the result itself is what matters
+            log.warning("summary of study child %s failed: %s", job_id, traceback.format_exc())
     with factory() as session:
-        ok = state.succeed(session, job_id, attempt, result, arrays)
+        ok = state.succeed(session, job_id, attempt, result, arrays, summary)
     log.info("job %s %s", job_id, "succeeded" if ok else "finished but was no longer ours; result dropped")
     return "succeeded" if ok else "dropped"
 

@@ -24,8 +24,12 @@ def list_jobs(
     kind: Annotated[str | None, Query(max_length=64, description="Only jobs of this scenario kind")] = None,
     limit: Annotated[int, Query(ge=1, le=200, description="Page size")] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9, description="Jobs to skip")] = 0,
+    study_id: Annotated[str | None, Query(max_length=64, description="Only the children of this study")] = None,
+    standalone: Annotated[bool, Query(description="Only jobs that are not part of a study")] = False,
 ) -> JobPage:
-    items, total = job_service.list_jobs(session, caller.owner, caller.auth, status_, kind, limit, offset)
+    items, total = job_service.list_jobs(
+        session, caller.owner, caller.auth, status_, kind, limit, offset, study_id, standalone
+    )
     nxt = None
     if offset + len(items) < total:
         url = request.url.include_query_params(offset=offset + limit)
@@ -50,6 +54,16 @@ def read_result(job: VisibleJobDep, session: SessionDep) -> JSONResponse:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job.id} has no result: it is {job.status}")
     # Stored JSON goes out as is: re-validating tens of MB through a response model gains nothing.
     return JSONResponse(result)
+
+
+@router.get(
+    "/{job_id}/input",
+    response_model=dict[str, Any],
+    responses={404: {"model": ErrorOut}},
+    summary="The job's canonical request (every default filled in): POST it again to reproduce the job",
+)
+def read_input(job: VisibleJobDep) -> JSONResponse:
+    return JSONResponse(job.input)
 
 
 @router.get(

@@ -42,7 +42,7 @@ class Submitted:
     created: bool
 
 
-def _clean_errors(exc: ValidationError) -> list[dict[str, Any]]:
+def clean_errors(exc: ValidationError) -> list[dict[str, Any]]:
     # Drop "input" and "ctx": they may hold NaN or huge arrays that cannot or should not be echoed.
     return [
         {"loc": ["body", *err.get("loc", ())], "msg": err.get("msg", ""), "type": err.get("type", "")}
@@ -55,7 +55,7 @@ def validate(kind: str, payload: Any) -> Any:
     try:
         return model.model_validate(payload)
     except ValidationError as exc:
-        raise InvalidRequest(_clean_errors(exc)) from None
+        raise InvalidRequest(clean_errors(exc)) from None
     except Exception as exc:  # a validator that crashed on odd input is still the input's fault
         log.warning("validator of %s raised %r", kind, exc)
         raise InvalidRequest(
@@ -77,7 +77,7 @@ def _dedup_key(owner: str | None, kind: str, digest: str) -> str:
     return f"{owner or '-'}:{kind}:{digest}"
 
 
-def _idem_key(owner: str | None, key: str) -> str:
+def idem_key(owner: str | None, key: str) -> str:
     return f"{owner or '-'}:{key}"
 
 
@@ -109,7 +109,7 @@ def submit(
     request = validate(kind, payload)
     canonical = canonical_input(request)
     digest = input_hash(kind, canonical)
-    idem = _idem_key(owner, idempotency_key) if idempotency_key else None
+    idem = idem_key(owner, idempotency_key) if idempotency_key else None
     dedup = None if force else _dedup_key(owner, kind, digest)
 
     job = _existing(session, kind, digest, idem, dedup)
@@ -202,8 +202,14 @@ def list_jobs(
     kind: str | None,
     limit: int,
     offset: int,
+    study_id: str | None = None,
+    standalone: bool = False,
 ) -> tuple[list[Job], int]:
     q = select(Job)
+    if study_id:
+        q = q.where(Job.study_id == study_id)
+    if standalone:
+        q = q.where(Job.study_id.is_(None))
     if auth:
         q = q.where(Job.owner == owner)
     if status:

@@ -181,3 +181,26 @@ def mode_shape_plot(
         fig.suptitle(f"{theory} slab mode shapes w (x [m] along, y [m] across; mass-normalised, m/kg^0.5)")
         fig.tight_layout()
         return _render(fig, fmt)
+
+
+def curve_plot(curve: dict[str, Any], fmt: PlotFormat, width: int = 800, height: int = 450) -> bytes:
+    """A study curve (``GET /v1/studies/{id}`` ``curves[i]``): one line per series, markers at the designs."""
+    xlabel = f"{curve['x']['label']} [{curve['x']['unit']}]"
+    ylabel = f"{curve['y']['label']} [{curve['y']['unit']}]"
+    with _LOCK:
+        fig = _figure(width, height)
+        ax = fig.add_subplot()
+        for s in curve["series"]:
+            x = np.array([np.nan if v is None else v for v in s["x"]], dtype=float)
+            y = np.array([np.nan if v is None else v for v in s["y"]], dtype=float)
+            ax.plot(x, y, marker="o", ms=3, lw=1.0, label=s["name"])
+        if curve["x"]["unit"] == "Hz":
+            ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(curve["title"], fontsize="medium")
+        ax.grid(True, which="both", alpha=0.3)
+        if len(curve["series"]) > 1:
+            ax.legend(fontsize="small", loc="best", ncol=1 + len(curve["series"]) // 12)
+        fig.tight_layout()
+        return _render(fig, fmt)

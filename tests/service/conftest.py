@@ -78,6 +78,13 @@ def settings_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[di
     reset_settings()
 
 
+def run_in_process(job_id: str) -> str:
+    """Run a job's Celery task in this process (tests without a worker process)."""
+    from worker.tasks import run_job
+
+    return run_job(job_id)
+
+
 def make_client(monkeypatch: pytest.MonkeyPatch | None = None, **overrides: str):  # noqa: ANN201
     from fastapi.testclient import TestClient
 

@@ -16,15 +16,9 @@ from sqlalchemy import update
 
 from solver.scenarios import run
 
-from .conftest import ROOT, make_client
+from .conftest import ROOT, make_client, run_in_process
 
 SMALL = {"n_modes": 4, "theories": ["kirchhoff"]}
-
-
-def run_in_process(job_id: str) -> str:
-    from worker.tasks import run_job
-
-    return run_job(job_id)
 
 
 def db_update(job_id: str, **values: object) -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from solver.presets import presets
 
-from .conftest import make_client, reset_settings
+from .conftest import make_client, reset_settings, run_in_process
 
 BOTH = {
     "speed": 22.22,
@@ -20,12 +20,6 @@ BOTH = {
     "irregularity": {"type": "random", "class": 6, "short_wave": True, "seed": 1},
     "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
 }
-
-
-def run_in_process(job_id: str) -> str:
-    from worker.tasks import run_job
-
-    return run_job(job_id)
 
 
 @pytest.fixture

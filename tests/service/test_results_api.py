@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from .conftest import make_client, reset_settings
+from .conftest import make_client, reset_settings, run_in_process
 
 SHORT = {
     "speed": 22.22,
@@ -23,12 +23,6 @@ SHORT = {
     "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
 }
 MODAL = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 21, "ny": 9}}
-
-
-def run_in_process(job_id: str) -> str:
-    from worker.tasks import run_job
-
-    return run_job(job_id)
 
 
 @pytest.fixture(scope="module")

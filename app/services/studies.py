@@ -1,0 +1,389 @@
+"""Parameter studies: submit (validate every design first, then store the study and all its child jobs in
+one transaction, then send the children), read (status, children, table, curves from the children's
+rows), cancel.
+
+A study has no state machine of its own: its status is derived from its children's, so nothing can go
+out of step when a worker dies or a message is delivered twice (each child is an ordinary job).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+from pydantic import ValidationError
+from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from solver import studies as study_math
+
+from ..kinds import public_scenarios
+from ..models import TERMINAL, Job, Result, Study, as_utc, utcnow
+from ..schemas import StudyRequest
+from ..settings import Settings
+from . import jobs as job_service
+from .jobs import Conflict, InvalidRequest, TooCostly
+
+log = logging.getLogger("cvfst.studies")
+
+MAX_REPORTED_ERRORS = 20
+NOT_STUDIED = ("signal_analysis",)  # a measured signal has no design to vary
+
+
+@dataclass
+class Submitted:
+    study: Study
+    created: bool
+    child_ids: list[str]
+
+
+def _request(payload: Any) -> StudyRequest:
+    try:
+        return StudyRequest.model_validate(payload)
+    except ValidationError as exc:
+        raise InvalidRequest(job_service.clean_errors(exc)) from None
+
+
+def _check_paths(base: dict[str, Any], spec: StudyRequest) -> None:
+    """Every override path must exist in the base: reported once, at the place it was written."""
+    errors = []
+    for loc, path in [(["grid", p], p) for p in spec.grid or {}] + [
+        (["overrides", i, p], p) for i, o in enumerate(spec.overrides or []) for p in o
+    ]:
+        try:
+            study_math.apply_overrides(base, {path: None})
+        except study_math.OverrideError as exc:
+            errors.append({"loc": ["body", *loc], "msg": exc.message, "type": "value_error.path"})
+    for path, values in (spec.grid or {}).items():
+        if not values:
+            errors.append({"loc": ["body", "grid", path], "msg": "needs at least one value", "type": "value_error"})
+    if errors:
+        raise InvalidRequest(errors[:MAX_REPORTED_ERRORS])
+
+
+def _designs(settings: Settings, spec: StudyRequest, base: dict[str, Any]) -> list[dict[str, Any]]:
+    n = study_math.design_count(spec.overrides, spec.grid)
+    if n > settings.max_study_designs:
+        raise InvalidRequest(
+            [
+                {
+                    "loc": ["body"],
+                    "msg": f"the study has {n} designs; the limit is {settings.max_study_designs}",
+                    "type": "value_error.too_many",
+                }
+            ]
+        )
+    if spec.labels is not None and len(spec.labels) != n:
+        raise InvalidRequest(
+            [{"loc": ["body", "labels"], "msg": f"{len(spec.labels)} labels for {n} designs", "type": "value_error"}]
+        )
+    _check_paths(base, spec)
+    return study_math.expand_designs(spec.overrides, spec.grid)
+
+
+def submit(
+    session: Session, settings: Settings, payload: Any, owner: str | None, idempotency_key: str | None = None
+) -> Submitted:
+    spec = _request(payload)
+    kinds = [k for k in public_scenarios() if k not in NOT_STUDIED]
+    if spec.kind not in kinds:
+        msg = f"{spec.kind!r} cannot be studied; kinds: {', '.join(kinds)}"
+        raise InvalidRequest([{"loc": ["body", "kind"], "msg": msg, "type": "value_error"}])
+    try:
+        base = job_service.canonical_input(job_service.validate(spec.kind, spec.base))
+    except InvalidRequest as exc:
+        raise InvalidRequest([{**e, "loc": ["body", "base", *e["loc"][1:]]} for e in exc.errors]) from None
+    idem = job_service.idem_key(owner, idempotency_key) if idempotency_key else None
+    if idem is not None:
+        existing = session.scalars(select(Study).where(Study.idempotency_key == idem)).first()
+        if existing is not None:
+            return Submitted(existing, created=False, child_ids=[])
+    designs = _designs(settings, spec, base)
+
+    # Validate and cost every design before anything is stored: one bad design rejects the whole study.
+    scenario = public_scenarios()[spec.kind]
+    children, errors, total = [], [], 0.0
+    for i, overrides in enumerate(designs):
+        try:
+            request = job_service.validate(spec.kind, study_math.apply_overrides(base, overrides))
+        except InvalidRequest as exc:
+            errors += [
+                {**e, "loc": ["body", "designs", i, *e["loc"][1:]], "msg": f"{e['msg']} (design {i}: {overrides})"}
+                for e in exc.errors
+            ]
+            if len(errors) >= MAX_REPORTED_ERRORS:
+                break
+            continue
+        try:
+            seconds = float(scenario.estimate(request)["seconds"])
+        except Exception as exc:
+            errors.append({"loc": ["body", "designs", i], "msg": f"cannot estimate cost: {exc}", "type": "value_error"})
+            continue
+        if seconds > settings.max_job_seconds:
+            raise TooCostly(
+                f"design {i} ({overrides}): estimated run time {seconds:.3g} s exceeds the per-job limit of "
+                f"{settings.max_job_seconds:g} s; reduce the problem size"
+            )
+        total += seconds
+        children.append((overrides, job_service.canonical_input(request), seconds))
+    if errors:
+        raise InvalidRequest(errors[:MAX_REPORTED_ERRORS])
+    if total > settings.max_study_seconds:
+        raise TooCostly(
+            f"the study's estimated cost {total:.3g} s (sum over {len(designs)} designs) exceeds the limit of "
+            f"{settings.max_study_seconds:g} s; split it or reduce the problem sizes"
+        )
+
+    now = utcnow()
+    study = Study(
+        owner=owner,
+        name=spec.name,
+        kind=spec.kind,
+        base=base,
+        spec={"overrides": spec.overrides, "grid": spec.grid, "labels": spec.labels, "designs": designs},
+        designs=len(designs),
+        estimate_seconds=total,
+        idempotency_key=idem,
+        created_at=now,
+    )
+    session.add(study)
+    session.flush()
+    jobs = [
+        Job(
+            kind=spec.kind,
+            owner=owner,
+            input=canonical,
+            input_hash=job_service.input_hash(spec.kind, canonical),
+            dedup_key=None,  # children are never shared: cancelling a study must not cancel another's job
+            estimate_seconds=seconds,
+            max_attempts=settings.max_attempts,
+            progress_message="queued",
+            created_at=now,
+            enqueued_at=now,  # optimistic, as for jobs: reset if the broker cannot take it
+            study_id=study.id,
+            study_index=i,
+        )
+        for i, (_, canonical, seconds) in enumerate(children)
+    ]
+    session.add_all(jobs)
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()  # a concurrent POST with the same Idempotency-Key won
+        existing = session.scalars(select(Study).where(Study.idempotency_key == idem)).first()
+        if existing is None:
+            raise
+        return Submitted(existing, created=False, child_ids=[])
+    return Submitted(study, created=True, child_ids=[j.id for j in jobs])
+
+
+def send_children(session_factory: Any, child_ids: list[str]) -> None:
+    """Put the children on the broker (after the response: a large study must not hold the POST).  A child
+    that cannot be sent is marked unsent; the reaper sends it later."""
+    unsent = []
+    for job_id in child_ids:
+        try:
+            job_service.send(job_id)
+        except Exception as exc:
+            log.warning("could not enqueue study child %s (the reaper will retry): %r", job_id, exc)
+            unsent.append(job_id)
+    if unsent:
+        with session_factory() as session:
+            session.execute(update(Job).where(Job.id.in_(unsent), Job.status == "queued").values(enqueued_at=None))
+            session.commit()
+
+
+# --------------------------------------------------------------------------------------------------
+# Reading
+
+
+def get(session: Session, study_id: str, owner: str | None, auth: bool) -> Study | None:
+    study = session.get(Study, study_id)
+    if study is None or (auth and study.owner != owner):
+        return None
+    return study
+
+
+def counts(session: Session, study_ids: list[str]) -> dict[str, dict[str, Any]]:
+    """Per study: children per status, summed progress of running children, last finish time."""
+    out: dict[str, dict[str, Any]] = {
+        s: {"by_status": {}, "running_progress": 0.0, "finished": None} for s in study_ids
+    }
+    if not study_ids:
+        return out
+    rows = session.execute(
+        select(Job.study_id, Job.status, func.count(), func.sum(Job.progress), func.max(Job.finished_at))
+        .where(Job.study_id.in_(study_ids))
+        .group_by(Job.study_id, Job.status)
+    ).all()
+    for sid, status, n, progress, finished in rows:
+        entry = out[sid]
+        entry["by_status"][status] = n
+        if status == "running":
+            entry["running_progress"] = float(progress or 0.0)
+        if finished is not None and (entry["finished"] is None or as_utc(finished) > entry["finished"]):
+            entry["finished"] = as_utc(finished)
+    return out
+
+
+def derive_status(study: Study, by_status: dict[str, int]) -> str:
+    if study.cancelled_at is not None:
+        return "cancelled"
+    done = sum(by_status.get(s, 0) for s in TERMINAL)
+    if done < study.designs:
+        started = done + by_status.get("running", 0)
+        return "running" if started else "queued"
+    succeeded = by_status.get("succeeded", 0)
+    if succeeded == study.designs:
+        return "succeeded"
+    return "failed" if succeeded == 0 else "partial"
+
+
+def overview(study: Study, entry: dict[str, Any]) -> dict[str, Any]:
+    """The fields of StudyOut."""
+    by_status = entry["by_status"]
+    status = derive_status(study, by_status)
+    done = sum(by_status.get(s, 0) for s in TERMINAL)
+    fraction = (done + entry["running_progress"]) / max(study.designs, 1)
+    parts = [
+        f"{by_status[s]} {s}" for s in ("succeeded", "failed", "cancelled", "running", "queued") if by_status.get(s)
+    ]
+    finished: datetime | None = None
+    if status in ("succeeded", "partial", "failed"):
+        finished = entry["finished"]
+    elif status == "cancelled":
+        finished = as_utc(study.cancelled_at)
+    return {
+        "id": study.id,
+        "name": study.name,
+        "kind": study.kind,
+        "status": status,
+        "designs": study.designs,
+        "counts": {s: by_status.get(s, 0) for s in ("queued", "running", "succeeded", "failed", "cancelled")},
+        "progress": {
+            "fraction": min(fraction, 1.0),
+            "message": f"{done}/{study.designs} designs done: " + ", ".join(parts),
+        },
+        "estimate_seconds": study.estimate_seconds,
+        "created_at": as_utc(study.created_at),
+        "finished_at": finished,
+        "links": {"self": f"/v1/studies/{study.id}", "table": f"/v1/studies/{study.id}/table"},
+    }
+
+
+def list_studies(
+    session: Session, owner: str | None, auth: bool, limit: int, offset: int
+) -> tuple[list[dict[str, Any]], int]:
+    q = select(Study)
+    if auth:
+        q = q.where(Study.owner == owner)
+    total = session.scalar(select(func.count()).select_from(q.subquery())) or 0
+    items = session.scalars(q.order_by(Study.created_at.desc(), Study.id.desc()).limit(limit).offset(offset)).all()
+    entries = counts(session, [s.id for s in items])
+    return [overview(s, entries[s.id]) for s in items], total
+
+
+def _children(session: Session, study: Study) -> list[Job]:
+    return list(session.scalars(select(Job).where(Job.study_id == study.id).order_by(Job.study_index)).all())
+
+
+def fill_summaries(session: Session, kind: str, jobs: list[Job]) -> None:
+    """Key results of succeeded children that have none yet (normally the worker stores them at success)."""
+    missing = [j for j in jobs if j.status == "succeeded" and j.summary is None]
+    for job in missing:
+        row = session.get(Result, job.id)
+        if row is None:
+            continue
+        try:
+            job.summary = study_math.summarize(kind, row.data)
+        except Exception as exc:  # a result the extractor cannot read: an empty row, not a failed page
+            log.warning("summary of %s failed: %r", job.id, exc)
+            job.summary = {"values": {}, "vectors": {}, "error": f"{type(exc).__name__}: {exc}"}
+    if missing:
+        session.commit()
+
+
+def designs_of(session: Session, study: Study) -> tuple[list[Job], list[study_math.Design]]:
+    jobs = _children(session, study)
+    fill_summaries(session, study.kind, jobs)
+    labels = study.spec.get("labels") or []
+    overrides = study.spec.get("designs") or []
+    designs = [
+        study_math.Design(
+            index=j.study_index,
+            label=labels[j.study_index] if j.study_index < len(labels) else None,
+            overrides=overrides[j.study_index] if j.study_index < len(overrides) else {},
+            request=j.input,
+            job_id=j.id,
+            status=j.status,
+            summary=j.summary,
+        )
+        for j in jobs
+    ]
+    return jobs, designs
+
+
+def detail(session: Session, study: Study, children: bool = True) -> dict[str, Any]:
+    jobs, designs = designs_of(session, study)
+    out = overview(study, counts(session, [study.id])[study.id])
+    tab = study_math.table(study.kind, designs)
+    out["table"] = tab
+    out["curves"] = study_math.curves(study.kind, designs, tab)
+    out["children"] = (
+        [
+            {
+                "index": d.index,
+                "label": d.label,
+                "overrides": d.overrides,
+                "job_id": j.id,
+                "status": j.status,
+                "progress": {"fraction": j.progress or 0.0, "message": j.progress_message or ""},
+                "error": j.error,
+            }
+            for j, d in zip(jobs, designs, strict=True)
+        ]
+        if children
+        else []
+    )
+    return out
+
+
+def table_csv(session: Session, study: Study) -> str:
+    _, designs = designs_of(session, study)
+    tab = study_math.table(study.kind, designs)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    head = ["index", "label", "job_id", "status"]
+    head += [f"{c['key']} [{c['unit']}]" if c["unit"] else c["key"] for c in tab["columns"]]
+    writer.writerow(head)
+    for row in tab["rows"]:
+        values = [row["values"].get(c["key"]) for c in tab["columns"]]
+        cells = ["" if v is None else (repr(v) if isinstance(v, float) else v) for v in values]
+        writer.writerow([row["index"], row["label"] or "", row["job_id"], row["status"], *cells])
+    return buf.getvalue()
+
+
+def cancel(session: Session, study: Study) -> Study:
+    """Cancel the whole study: queued children never run, running ones stop at their next progress check;
+    finished children keep their results (they stay in the table)."""
+    if study.cancelled_at is None:
+        status = derive_status(study, counts(session, [study.id])[study.id]["by_status"])
+        if status in ("succeeded", "partial", "failed"):
+            raise Conflict(f"study {study.id} has already finished ({status}); it can no longer be cancelled")
+        now = utcnow()
+        session.execute(
+            update(Study).where(Study.id == study.id, Study.cancelled_at.is_(None)).values(cancelled_at=now)
+        )
+        session.execute(
+            update(Job)
+            .where(Job.study_id == study.id, Job.status.in_(("queued", "running")))
+            .values(status="cancelled", finished_at=now, progress_message="cancelled with its study")
+        )
+        session.commit()
+        session.refresh(study)
+    return study

@@ -1,0 +1,434 @@
+"""Parameter studies, the pure part: designs from overrides and grids, key results of each design, the
+study table and its curves.  No web, no database: ``app.services.studies`` stores and runs the designs.
+
+A design is a set of overrides ``{dotted.path: value}`` of a base request (the base after its defaults
+are filled in, so that every field has a path).  A path's segments are object keys, or list indices
+(``"observe.points.0.0"``).  The summary of a finished design (:func:`summarize`) keeps only its key
+numbers: the scalars of the table and the short vectors the curves need (k_f per order, band levels).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = [
+    "OverrideError",
+    "apply_overrides",
+    "curves",
+    "expand_designs",
+    "size_ratios",
+    "summarize",
+    "table",
+    "value_at",
+]
+
+# Scalars of the table per theory, by scenario kind: (key, label, unit).
+_MODAL_COLUMNS = (("f1_hz", "first elastic frequency", "Hz"), ("floating_slab_hz", "floating slab frequency", "Hz"))
+_KF_ORDERS = 5  # k_f of the first orders as table columns (all orders go to the curve)
+_SIM_COLUMNS = (
+    ("spring_force_max", "max steel-spring force", "N"),
+    ("slab_acceleration_max", "max |slab acceleration|", "m/s^2"),
+    ("wheel_rail_force_max", "max wheel-rail vertical force", "N"),
+    ("rail_displacement_max", "max rail displacement", "m"),
+    ("foundation_force_max", "max force on the tunnel base", "N"),
+    ("slab_level_peak_db", "peak 1/3-octave slab level", "dB"),
+    ("slab_level_peak_hz", "band of the peak slab level", "Hz"),
+    ("slab_vlz_db", "slab VLz (ISO 2631-1 z, 1-80 Hz)", "dB"),
+)
+_IMPACT_COLUMNS = (
+    ("frf_peak_hz", "frequency of the largest accelerance", "Hz"),
+    ("frf_peak", "largest accelerance", "m/s^2/N"),
+    ("acceleration_max", "max |slab acceleration|", "m/s^2"),
+)
+# Units of common input leaves, for the table header.
+_UNITS = {
+    "length": "m",
+    "width": "m",
+    "thickness": "m",
+    "joint_gap": "m",
+    "pitch": "m",
+    "end_distance": "m",
+    "speed": "m/s",
+    "stiffness": "N/m",
+    "vertical_stiffness": "N/m",
+    "horizontal_stiffness": "N/m",
+    "lateral_stiffness": "N/m",
+    "damping": "N·s/m",
+    "vertical_damping": "N·s/m",
+    "youngs_modulus": "Pa",
+    "density": "kg/m^3",
+    "time_step": "s",
+    "duration": "s",
+}
+_THEORIES = ("mindlin", "kirchhoff")
+# Inputs already expressed by η1 = h/W, η2 = L/W in the curves.
+_SLAB_DIMENSIONS = ("length", "width", "thickness")
+
+
+class OverrideError(ValueError):
+    """An override path that does not exist in the base request."""
+
+    def __init__(self, path: str, message: str):
+        super().__init__(f"{path}: {message}")
+        self.path, self.message = path, message
+
+
+def _segments(path: str) -> list[str]:
+    parts = path.split(".")
+    if not path or any(p == "" for p in parts):
+        raise OverrideError(path, "a path is field names separated by dots, e.g. 'slab.thickness'")
+    return parts
+
+
+def apply_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``base`` with each ``dotted.path`` set to its value.
+
+    Every path must exist in ``base`` (a canonical request has every field, so a missing name is a typo);
+    a field that is null is set as a whole (``"springs": {...}``), not through its members.  Raises
+    OverrideError.
+    """
+    out = copy.deepcopy(base)
+    for path, value in overrides.items():
+        parts = _segments(path)
+        node: Any = out
+        for depth, key in enumerate(parts):
+            last = depth == len(parts) - 1
+            where = ".".join(parts[:depth]) or "the request"
+            if isinstance(node, dict):
+                if key in node and last:
+                    node[key] = copy.deepcopy(value)
+                elif key not in node or node[key] is None:
+                    have = ", ".join(sorted(node)) if node else "none"
+                    state = "is null (set the whole object instead)" if key in node else "does not exist"
+                    raise OverrideError(path, f"'{key}' in {where} {state}; fields: {have}")
+                else:
+                    node = node[key]
+            elif isinstance(node, list):
+                if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
+                    raise OverrideError(path, f"{where} is a list of {len(node)}; '{key}' is not an index in it")
+                if last:
+                    node[int(key)] = copy.deepcopy(value)
+                else:
+                    node = node[int(key)]
+            else:
+                raise OverrideError(path, f"{where} is a value ({node!r}), not an object or a list")
+    return out
+
+
+def value_at(request: Any, path: str) -> Any:
+    """The value at ``dotted.path`` of a request (None where the path does not lead anywhere)."""
+    node = request
+    for key in path.split("."):
+        if isinstance(node, dict):
+            node = node.get(key)
+        elif isinstance(node, list) and key.lstrip("-").isdigit() and -len(node) <= int(key) < len(node):
+            node = node[int(key)]
+        else:
+            return None
+    return node
+
+
+def expand_designs(overrides: list[dict[str, Any]] | None, grid: dict[str, list[Any]] | None) -> list[dict[str, Any]]:
+    """Every override entry (or one empty entry) combined with every grid point (cartesian product, the
+    first grid key varying slowest).  A grid value wins over an override of the same path."""
+    entries = [dict(o) for o in overrides] if overrides else [{}]
+    if not grid:
+        return entries
+    keys = list(grid)
+    points = [dict(zip(keys, values, strict=True)) for values in itertools.product(*(grid[k] for k in keys))]
+    return [{**entry, **point} for entry in entries for point in points]
+
+
+def design_count(overrides: list[dict[str, Any]] | None, grid: dict[str, list[Any]] | None) -> int:
+    n = len(overrides) if overrides else 1
+    for values in (grid or {}).values():
+        n *= len(values)
+    return n
+
+
+def _slab(kind: str, request: dict[str, Any]) -> dict[str, Any] | None:
+    slab = request.get("slab") if kind == "modal_analysis" else (request.get("track") or {}).get("slab")
+    return slab if isinstance(slab, dict) else None
+
+
+def size_ratios(kind: str, request: dict[str, Any]) -> tuple[float | None, float | None]:
+    """η1 = h/W and η2 = L/W of a (canonical) request's slab."""
+    slab = _slab(kind, request)
+    try:
+        return slab["thickness"] / slab["width"], slab["length"] / slab["width"]
+    except (TypeError, KeyError, ZeroDivisionError):
+        return None, None
+
+
+# --------------------------------------------------------------------------------------------------
+# Key results of one design
+
+
+def _num(x: Any) -> float | None:
+    return float(x) if isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) else None
+
+
+def _theory_signals(result: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """{theory: signals} of a simulation/impact result (the top level is the first theory)."""
+    theory = (result.get("model") or {}).get("theory", "mindlin")
+    out = {theory: result.get("signals") or {}}
+    for t, run in (result.get("runs") or {}).items():
+        out[t] = run.get("signals") or {}
+    return out
+
+
+def _signal_max(signals: dict[str, Any], name: str, absolute: bool = False) -> float | None:
+    stats = (signals.get(name) or {}).get("stats") or {}
+    values = []
+    for s in stats.values():
+        hi, lo = _num(s.get("max")), _num(s.get("min"))
+        if hi is not None:
+            values.append(max(abs(hi), abs(lo or 0.0)) if absolute else hi)
+    return max(values) if values else None
+
+
+def _first_third_octave(signals: dict[str, Any], name: str) -> dict[str, Any] | None:
+    bands = (signals.get(name) or {}).get("third_octave") or {}
+    return next(iter(bands.values()), None)
+
+
+def _vlz(band: dict[str, Any]) -> float | None:
+    from .postprocess import vlz_weighting_db
+
+    pairs = [(f, lv) for f, lv in zip(band["nominal_hz"], band["level_db"], strict=True) if 1.0 <= f <= 80.0]
+    if not pairs or any(_num(lv) is None for _, lv in pairs):
+        return None
+    weights = vlz_weighting_db([f for f, _ in pairs])
+    return 10.0 * math.log10(sum(10.0 ** ((lv + w) / 10.0) for (_, lv), w in zip(pairs, weights, strict=True)))
+
+
+def summarize(kind: str, result: dict[str, Any]) -> dict[str, Any]:
+    """The key numbers of one design's result: ``{"values": {key: float|None}, "vectors": {key: [...]}}``."""
+    values: dict[str, float | None] = {}
+    vectors: dict[str, Any] = {}
+    if kind == "modal_analysis":
+        for theory, r in (result.get("results") or {}).items():
+            elastic = r.get("elastic_frequencies_hz") or []
+            values[f"{theory}.f1_hz"] = _num(elastic[0]) if elastic else None
+            on_springs = result.get("springs") is not None
+            values[f"{theory}.floating_slab_hz"] = _num(r.get("floating_slab_frequency_hz")) if on_springs else None
+            vectors[f"{theory}.elastic_hz"] = elastic
+        kf = result.get("frequency_ratio") or []
+        for order in range(1, _KF_ORDERS + 1):
+            values[f"k_f.{order}"] = _num(kf[order - 1]) if order <= len(kf) else None
+        vectors["k_f"] = kf
+    elif kind == "simulation":
+        for theory, signals in _theory_signals(result).items():
+            values[f"{theory}.spring_force_max"] = _signal_max(signals, "spring_force")
+            values[f"{theory}.slab_acceleration_max"] = _signal_max(signals, "slab_acceleration", absolute=True)
+            values[f"{theory}.wheel_rail_force_max"] = _signal_max(signals, "wheel_rail_vertical_force")
+            values[f"{theory}.rail_displacement_max"] = _signal_max(signals, "rail_displacement")
+            values[f"{theory}.foundation_force_max"] = _signal_max(signals, "foundation_force_total")
+            band = _first_third_octave(signals, "slab_acceleration")
+            peak = vlz = hz = None
+            if band and band.get("level_db"):
+                levels = band["level_db"]
+                i = max(range(len(levels)), key=lambda j: levels[j])
+                peak, hz, vlz = _num(levels[i]), _num(band["nominal_hz"][i]), _vlz(band)
+                vectors[f"{theory}.slab_third_octave"] = {"nominal_hz": band["nominal_hz"], "level_db": levels}
+            values[f"{theory}.slab_level_peak_db"] = peak
+            values[f"{theory}.slab_level_peak_hz"] = hz
+            values[f"{theory}.slab_vlz_db"] = vlz
+    elif kind == "impact_test":
+        theory = (result.get("model") or {}).get("theory", "mindlin")
+        frf = next(iter((result.get("frf") or {}).values()), None)
+        peak_hz = peak = None
+        if frf and frf.get("magnitude"):
+            mags = frf["magnitude"]
+            i = max(range(len(mags)), key=lambda j: mags[j])
+            peak_hz, peak = _num(frf["frequency_hz"][i]), _num(mags[i])
+        values[f"{theory}.frf_peak_hz"] = peak_hz
+        values[f"{theory}.frf_peak"] = peak
+        signals = result.get("signals") or {}
+        acc = next((n for n in signals if "acceleration" in n), None)
+        values[f"{theory}.acceleration_max"] = _signal_max(signals, acc, absolute=True) if acc else None
+    return {"values": values, "vectors": vectors}
+
+
+# --------------------------------------------------------------------------------------------------
+# The table and the curves
+
+
+@dataclass
+class Design:
+    """One row of a study: its position, label, overrides, canonical request, status and summary."""
+
+    index: int
+    label: str | None
+    overrides: dict[str, Any]
+    request: dict[str, Any]
+    job_id: str
+    status: str
+    summary: dict[str, Any] | None
+
+
+def _result_columns(kind: str, theories: list[str]) -> list[dict[str, str]]:
+    cols: list[dict[str, str]] = []
+    spec = {"modal_analysis": _MODAL_COLUMNS, "simulation": _SIM_COLUMNS, "impact_test": _IMPACT_COLUMNS}.get(kind, ())
+    for theory in theories:
+        for key, label, unit in spec:
+            cols.append({"key": f"{theory}.{key}", "label": f"{label} ({theory})", "unit": unit, "group": "result"})
+    if kind == "modal_analysis" and len(theories) > 1:
+        for order in range(1, _KF_ORDERS + 1):
+            cols.append(
+                {"key": f"k_f.{order}", "label": f"k_f = f_M/f_K, order {order}", "unit": "-", "group": "result"}
+            )
+    return cols
+
+
+def _theories(kind: str, request: dict[str, Any]) -> list[str]:
+    if kind == "modal_analysis":
+        return list(request.get("theories") or ["mindlin"])
+    return list(request.get("theories") or [request.get("theory") or "mindlin"])
+
+
+def _scalar(value: Any) -> float | str | None:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, int | float):
+        return _num(value)
+    if isinstance(value, str):
+        return value
+    return None  # objects and lists: see the child's overrides
+
+
+def input_paths(designs: list[Design]) -> list[str]:
+    seen: dict[str, None] = {}
+    for d in designs:
+        seen.update(dict.fromkeys(d.overrides))
+    return list(seen)
+
+
+def table(kind: str, designs: list[Design]) -> dict[str, Any]:
+    """One row per design: the overridden inputs (read from its request, so that a design that keeps the
+    base value shows it too), η1, η2 and key results (None until the child succeeded)."""
+    paths = input_paths(designs)
+    columns = [{"key": p, "label": p, "unit": _UNITS.get(p.rsplit(".", 1)[-1], ""), "group": "input"} for p in paths]
+    columns += [
+        {"key": "eta1", "label": "η1 = h/W", "unit": "-", "group": "size"},
+        {"key": "eta2", "label": "η2 = L/W", "unit": "-", "group": "size"},
+    ]
+    theories = _theories(kind, designs[0].request) if designs else []
+    result_cols = _result_columns(kind, theories)
+    columns += result_cols
+    rows = []
+    for d in designs:
+        eta1, eta2 = size_ratios(kind, d.request)
+        values: dict[str, Any] = {p: _scalar(value_at(d.request, p)) for p in paths}
+        values.update(eta1=eta1, eta2=eta2)
+        got = (d.summary or {}).get("values", {}) if d.status == "succeeded" else {}
+        values.update({c["key"]: got.get(c["key"]) for c in result_cols})
+        rows.append({"index": d.index, "label": d.label, "job_id": d.job_id, "status": d.status, "values": values})
+    return {"columns": columns, "rows": rows}
+
+
+def _x_axes(kind: str, designs: list[Design], tab: dict[str, Any]) -> list[dict[str, str]]:
+    """The inputs that vary across designs and are numbers: η1, η2, and other overridden numbers."""
+    axes = []
+    for col in tab["columns"]:
+        if col["group"] == "input" and col["key"].rsplit(".", 1)[-1] in _SLAB_DIMENSIONS:
+            continue  # shown through η1, η2
+        if col["group"] not in ("input", "size"):
+            continue
+        xs = [r["values"].get(col["key"]) for r in tab["rows"]]
+        numbers = {x for x in xs if isinstance(x, float)}
+        if len(numbers) > 1 and all(isinstance(x, float) for x in xs):
+            axes.append({"key": col["key"], "label": col["label"], "unit": col["unit"]})
+    if not axes:
+        axes.append({"key": "index", "label": "design", "unit": "-"})
+    return axes
+
+
+def _design_name(d: Design) -> str:
+    if d.label:
+        return d.label
+    shown = ", ".join(f"{k.rsplit('.', 1)[-1]}={v:g}" for k, v in d.overrides.items() if isinstance(v, int | float))
+    return shown or f"design {d.index}"
+
+
+def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The study's curves: each result column against each varying input (one series per theory, sorted by
+    x), plus per-design curves (k_f vs order; one-third-octave slab levels)."""
+    tab = table(kind, designs) if tab is None else tab
+    done = [(d, r) for d, r in zip(designs, tab["rows"], strict=True) if d.status == "succeeded"]
+    out: list[dict[str, Any]] = []
+    # Group the result columns by metric: the theories of one metric are the series of one curve.
+    metrics: dict[str, tuple[str, str, list[tuple[str, str]]]] = {}
+    for col in tab["columns"]:
+        if col["group"] != "result":
+            continue
+        theory, _, rest = col["key"].partition(".")
+        if theory in _THEORIES:
+            label = col["label"].rsplit(" (", 1)[0]
+            metrics.setdefault(rest, (label, col["unit"], []))[2].append((theory, col["key"]))
+        elif theory == "k_f":  # one curve, a series per mode order
+            label = "frequency ratio k_f = f_Mindlin / f_Kirchhoff"
+            metrics.setdefault("k_f", (label, "-", []))[2].append((f"order {rest}", col["key"]))
+        else:
+            metrics[col["key"]] = (col["label"], col["unit"], [(col["key"], col["key"])])
+    for ax in _x_axes(kind, designs, tab):
+        for metric, (label, unit, members) in metrics.items():
+            series = []
+            for name, key in members:
+                pts = sorted(
+                    (float(d.index) if ax["key"] == "index" else r["values"][ax["key"]], r["values"][key])
+                    for d, r in done
+                    if r["values"].get(key) is not None
+                )
+                if pts:
+                    series.append({"name": name, "x": [p[0] for p in pts], "y": [p[1] for p in pts]})
+            if series:
+                out.append(
+                    {
+                        "key": f"{metric}_vs_{ax['key']}",
+                        "title": f"{label} vs {ax['label']}",
+                        "x": ax,
+                        "y": {"key": metric, "label": label, "unit": unit},
+                        "series": series,
+                    }
+                )
+    if kind == "modal_analysis":
+        series = [
+            {"name": _design_name(d), "x": list(range(1, len(kf) + 1)), "y": kf}
+            for d, _ in done
+            if (kf := (d.summary or {}).get("vectors", {}).get("k_f"))
+        ]
+        if series:
+            out.append(
+                {
+                    "key": "frequency_ratio_vs_order",
+                    "title": "Frequency ratio k_f = f_Mindlin / f_Kirchhoff vs mode order",
+                    "x": {"key": "order", "label": "mode order N", "unit": "-"},
+                    "y": {"key": "k_f", "label": "k_f", "unit": "-"},
+                    "series": series,
+                }
+            )
+    if kind == "simulation":
+        series = []
+        for d, _ in done:
+            for key, band in (d.summary or {}).get("vectors", {}).items():
+                if key.endswith(".slab_third_octave"):
+                    theory = key.split(".", 1)[0]
+                    series.append(
+                        {"name": f"{_design_name(d)} {theory}", "x": band["nominal_hz"], "y": band["level_db"]}
+                    )
+        if series:
+            out.append(
+                {
+                    "key": "slab_third_octave",
+                    "title": "One-third-octave slab acceleration level per design",
+                    "x": {"key": "nominal_hz", "label": "band centre frequency", "unit": "Hz"},
+                    "y": {"key": "level_db", "label": "level re 1e-6 m/s^2", "unit": "dB"},
+                    "series": series,
+                }
+            )
+    return out
