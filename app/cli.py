@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import cli_remote
+
 
 def _load(path: str) -> Any:
     text = sys.stdin.read() if path == "-" else Path(path).read_text()
@@ -242,7 +244,10 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--series", metavar="OUT.npz", help="also save the time series (NumPy .npz)")
     _add_spectrum_parser(sub)
     _add_serve_parser(sub)
+    cli_remote.add_remote_parsers(sub)  # submit | status | result | cancel | jobs, against a running service
     args = parser.parse_args(argv)
+    if args.command in cli_remote.COMMANDS:
+        return cli_remote.run_remote(args)
     if args.command == "modal":
         return _run_scenario("modal_analysis", args.request)
     if args.command == "simulate":

@@ -16,6 +16,7 @@ import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -261,3 +262,60 @@ def cli_result(request: dict[str, Any], tmp: Path) -> dict[str, Any]:
         check=True,
     )
     return json.loads(out.stdout)
+
+
+class Stack:
+    """An API process and worker processes on one set of settings, with an HTTP client and waiting helpers."""
+
+    def __init__(self, env: dict[str, str], tmp: Path, port: int):
+        self.env, self.tmp, self.port = env, tmp, port
+        self.url = f"http://127.0.0.1:{port}"
+        self.http = httpx.Client(base_url=self.url, timeout=30)
+        self.api: Proc | None = None
+        self.workers: list[Proc] = []
+        self._n = 0
+
+    def start_worker(self) -> Proc:
+        self._n += 1
+        w = start_worker(self.env, self.tmp / f"worker{self._n}.log", f"w{self._n}")
+        self.workers.append(w)
+        return w
+
+    def job(self, job_id: str) -> dict[str, Any]:
+        return self.http.get(f"/v1/jobs/{job_id}").json()
+
+    def wait_status(self, job_id: str, statuses: set[str], timeout: float) -> dict[str, Any]:
+        def done() -> dict[str, Any] | None:
+            j = self.job(job_id)
+            return j if j["status"] in statuses else None
+
+        return wait_for(done, timeout, 0.2, what=f"job {job_id} to reach {statuses}\n{self.logs()}")
+
+    def submit(self, path: str, body: dict[str, Any], **kw: Any) -> dict[str, Any]:
+        r = self.http.post(path, json=body, **kw)
+        assert r.status_code in (200, 202), r.text
+        return r.json()
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {w.log_path.name}\n{w.tail(15)}" for w in self.workers)
+
+    def close(self) -> None:
+        for w in self.workers:
+            w.stop()
+        if self.api is not None:
+            self.api.stop()
+        self.http.close()
+
+
+@contextmanager
+def running_stack(env: dict[str, str], tmp: Path, workers: int = 1) -> Iterator[Stack]:
+    """An API process and ``workers`` worker processes, healthy, stopped afterwards."""
+    s = Stack(env, tmp, free_port())
+    try:
+        s.api = start_api(env, tmp / "api.log", s.port)
+        for _ in range(workers):
+            s.start_worker()
+        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"health\n{s.logs()}")
+        yield s
+    finally:
+        s.close()

@@ -10,58 +10,16 @@ import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import httpx
 import pytest
 
-from .conftest import ROOT, Proc, cli_result, free_port, service_env, start_api, start_worker, wait_for
+from .conftest import ROOT, Proc, Stack, cli_result, free_port, running_stack, service_env, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(180)]
 
 MODAL = {"n_modes": 6, "theories": ["mindlin", "kirchhoff"], "terms": {"x": 8, "y": 6}}
 TERMINAL = {"succeeded", "failed", "cancelled"}
-
-
-class Stack:
-    def __init__(self, env: dict[str, str], tmp: Path, port: int):
-        self.env, self.tmp, self.port = env, tmp, port
-        self.url = f"http://127.0.0.1:{port}"
-        self.http = httpx.Client(base_url=self.url, timeout=30)
-        self.api: Proc | None = None
-        self.workers: list[Proc] = []
-        self._n = 0
-
-    def start_worker(self) -> Proc:
-        self._n += 1
-        w = start_worker(self.env, self.tmp / f"worker{self._n}.log", f"w{self._n}")
-        self.workers.append(w)
-        return w
-
-    def job(self, job_id: str) -> dict[str, Any]:
-        return self.http.get(f"/v1/jobs/{job_id}").json()
-
-    def wait_status(self, job_id: str, statuses: set[str], timeout: float) -> dict[str, Any]:
-        def done() -> dict[str, Any] | None:
-            j = self.job(job_id)
-            return j if j["status"] in statuses else None
-
-        return wait_for(done, timeout, 0.2, what=f"job {job_id} to reach {statuses}\n{self.logs()}")
-
-    def submit(self, path: str, body: dict[str, Any], **kw: Any) -> dict[str, Any]:
-        r = self.http.post(path, json=body, **kw)
-        assert r.status_code in (200, 202), r.text
-        return r.json()
-
-    def logs(self) -> str:
-        return "\n".join(f"--- {w.log_path.name}\n{w.tail(15)}" for w in self.workers)
-
-    def close(self) -> None:
-        for w in self.workers:
-            w.stop()
-        if self.api is not None:
-            self.api.stop()
-        self.http.close()
 
 
 @pytest.fixture(scope="module")
@@ -81,14 +39,8 @@ def stack(pg_url: str, redis_server, tmp_path_factory: pytest.TempPathFactory) -
         soft_time_limit="6",
         time_limit="10",
     )
-    s = Stack(env, tmp, free_port())
-    try:
-        s.api = start_api(env, tmp / "api.log", s.port)
-        s.start_worker()
-        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"health\n{s.logs()}")
+    with running_stack(env, tmp) as s:
         yield s
-    finally:
-        s.close()
 
 
 def test_end_to_end_redis_postgres_equals_cli(stack: Stack, tmp_path: Path):
