@@ -17,10 +17,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
-import signal
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,39 +27,9 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import httpx  # noqa: E402
 import numpy as np  # noqa: E402
 from machine import describe  # noqa: E402  (bench/machine.py, this folder)
+from service import start_service, stop_service  # noqa: E402  (bench/service.py)
 
 REFERENCE: dict = {}  # the defaults are the reference slab (9.06 × 3.15 × 0.5 m, both theories, 20 modes)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_service(tmp: Path) -> tuple[subprocess.Popen, str]:
-    port = free_port()
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cvfst = str(Path(sys.executable).with_name("cvfst"))
-    log = open(tmp / "serve.log", "wb")  # noqa: SIM115 - lives as long as the service
-    proc = subprocess.Popen(
-        [cvfst, "serve", "--port", str(port), "--workers", "2"],
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/health", timeout=2).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.3)
-    proc.send_signal(signal.SIGTERM)
-    raise SystemExit(f"service did not become healthy; see {tmp / 'serve.log'}")
 
 
 def baseline_seconds(repeats: int = 3) -> float:
@@ -162,11 +128,7 @@ def main() -> None:
 
     finally:
         if proc is not None:
-            proc.send_signal(signal.SIGTERM)  # cvfst serve stops its worker itself
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+            stop_service(proc)  # cvfst serve stops its worker itself
 
 
 if __name__ == "__main__":
