@@ -18,7 +18,7 @@ from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .kinds import public_scenarios
-from .routers import jobs, ops, presets, results, scenarios, studies
+from .routers import dashboard, jobs, ops, presets, results, scenarios, studies
 from .settings import get_settings
 
 log = logging.getLogger("cvfst.api")
@@ -135,6 +135,7 @@ def create_app() -> FastAPI:
     app.include_router(results.router)
     app.include_router(presets.router)
     app.include_router(ops.router)
+    app.include_router(dashboard.router)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(Exception, _unexpected)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

@@ -1,0 +1,57 @@
+"""The web dashboard: ``GET /`` (a single-page app, hash-routed) and its static files under ``/static``.
+
+Everything is hand-written HTML/CSS/JS in ``app/static`` (no build step), except plotly.js, which is served
+from the installed Python ``plotly`` package's own copy (``plotly/package_data/plotly.min.js``, MIT licence,
+see ``app/static/LICENSES.md``) so that the dashboard needs no CDN at run time.  These routes need no API
+key: they carry no data; the page asks for a key and sends it with every API call.
+"""
+
+from __future__ import annotations
+
+import mimetypes
+from functools import cache
+from pathlib import Path
+
+from fastapi import APIRouter, HTTPException, status
+from fastapi.responses import FileResponse, HTMLResponse
+
+STATIC = Path(__file__).resolve().parent.parent / "static"
+ONE_YEAR = "public, max-age=31536000, immutable"
+REVALIDATE = "no-cache"  # the app's own files change with the service: always revalidate (ETag)
+
+router = APIRouter(include_in_schema=False)
+
+
+@cache
+def plotly_js() -> tuple[Path, str]:
+    """Path and version of the plotly.js bundled with the ``plotly`` Python package (MIT licence)."""
+    import plotly
+
+    path = Path(plotly.__file__).resolve().parent / "package_data" / "plotly.min.js"
+    return path, plotly.__version__
+
+
+@router.get("/", response_class=HTMLResponse)
+def index() -> HTMLResponse:
+    html = (STATIC / "index.html").read_text(encoding="utf-8")
+    # The vendor URL carries the plotly version, so the file itself may be cached for a year.
+    html = html.replace("__PLOTLY_VERSION__", plotly_js()[1])
+    return HTMLResponse(html, headers={"Cache-Control": REVALIDATE})
+
+
+@router.get("/static/vendor/plotly.min.js")
+def plotly_bundle() -> FileResponse:
+    path, _ = plotly_js()
+    if not path.is_file():
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "plotly.js is not installed (pip install plotly)")
+    return FileResponse(path, media_type="text/javascript", headers={"Cache-Control": ONE_YEAR})
+
+
+@router.get("/static/{name:path}")
+def static_file(name: str) -> FileResponse:
+    path = (STATIC / name).resolve()
+    if not path.is_relative_to(STATIC) or not path.is_file() or path.name.startswith("."):
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no static file {name!r}")
+    media = {".js": "text/javascript", ".css": "text/css", ".md": "text/markdown"}.get(path.suffix)
+    media = media or mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+    return FileResponse(path, media_type=media, headers={"Cache-Control": REVALIDATE})
