@@ -634,6 +634,15 @@ def insertion_loss(levels_a: ThirdOctaveLevels, levels_b: ThirdOctaveLevels) -> 
     )
 
 
+def band_level_difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, list[float]]:
+    """``L_a − L_b`` per band that both JSON band blocks (``{"nominal_hz": [...], "level_db": [...]}``, as in
+    results) have with a level: the insertion loss of *b* against the reference *a* for transmitted-force
+    levels.  Returns ``{"nominal_hz": [...], "difference_db": [...]}``."""
+    la = {f: v for f, v in zip(a["nominal_hz"], a["level_db"], strict=True) if v is not None}
+    pairs = [(f, la[f] - v) for f, v in zip(b["nominal_hz"], b["level_db"], strict=True) if v is not None and f in la]
+    return {"nominal_hz": [f for f, _ in pairs], "difference_db": [d for _, d in pairs]}
+
+
 def compare_runs(mindlin: dict[str, Any], kirchhoff: dict[str, Any]) -> dict[str, Any]:
     """Thin-vs-thick differences of two runs' signal summaries (``result["signals"]`` of each theory).
 

@@ -28,7 +28,7 @@ from . import __version__
 from .impact import HalfSine, SampledForce, hammer_test
 from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
-from .postprocess import compare_runs, signal_summary
+from .postprocess import compare_runs, signal_summary, vlz_from_levels, wk_weighted_rms
 from .schemas import (
     ImpactTestRequest,
     ImpactTestResult,
@@ -326,7 +326,26 @@ def _signals(
             **spectra.channel_summaries(list(sig.channels)),
             "spectrum_array": spectrum_array_name(stored),
         }
+        if sig.unit == "m/s^2":
+            out[name]["weighted"] = _weighted(raw, dt, spectra, list(sig.channels))
     return out
+
+
+def _weighted(raw: np.ndarray, dt: float, spectra: Any, channels: list[str]) -> dict[str, dict[str, Any]]:
+    """VLz (from the band levels already computed) and the Wk-weighted RMS of each acceleration channel."""
+    x = raw if raw.ndim == 2 else raw[:, None]
+    vlz = vlz_from_levels(spectra.third_octave)
+    levels = np.atleast_1d(vlz.level_db)
+    wk = np.atleast_1d(wk_weighted_rms(x, dt))
+    missing = [float(d["nominal_hz"]) for d in vlz.dropped]
+    return {
+        ch: {
+            "vlz_db": round(float(levels[j]), 2) if np.isfinite(levels[j]) else None,
+            "vlz_missing_bands_hz": missing,
+            "wk_rms": float(wk[j]),
+        }
+        for j, ch in enumerate(channels)
+    }
 
 
 def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, dict[str, Any]]:

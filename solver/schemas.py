@@ -969,6 +969,18 @@ class ThirdOctaveBlock(BaseModel):
     )
 
 
+class WeightedVibration(BaseModel):
+    """Frequency-weighted vibration of one acceleration channel (SPEC §7)."""
+
+    vlz_db: float | None = Field(
+        ..., description="VLz: ISO 2631-1 z-weighted 1–80 Hz band levels summed, dB re the band reference"
+    )
+    vlz_missing_bands_hz: list[float] = Field(
+        ..., description="1–80 Hz bands the record could not resolve (then VLz is a lower bound)"
+    )
+    wk_rms: float = Field(..., description="ISO 2631-1:1997 Wk-weighted RMS acceleration a_w, m/s^2")
+
+
 class SignalSummary(BaseModel):
     unit: str = Field(..., description="SI unit of the values")
     channels: list[str] = Field(..., description="Channel names (wheels w1L…w4R, points p1(x,y), springs s1…)")
@@ -980,6 +992,9 @@ class SignalSummary(BaseModel):
         ..., description="Stored full amplitude spectra, (n_channels, n_freq), over 'spectrum_frequency_hz'"
     )
     third_octave: dict[str, ThirdOctaveBlock] = Field(..., description="One-third-octave levels of each channel")
+    weighted: dict[str, WeightedVibration] | None = Field(
+        None, description="Accelerations only: VLz and the Wk-weighted RMS of each channel"
+    )
 
 
 class SeriesInfo(BaseModel):

@@ -196,14 +196,9 @@ def _first_third_octave(signals: dict[str, Any], name: str) -> dict[str, Any] | 
     return next(iter(bands.values()), None)
 
 
-def _vlz(band: dict[str, Any]) -> float | None:
-    from .postprocess import vlz_weighting_db
-
-    pairs = [(f, lv) for f, lv in zip(band["nominal_hz"], band["level_db"], strict=True) if 1.0 <= f <= 80.0]
-    if not pairs or any(_num(lv) is None for _, lv in pairs):
-        return None
-    weights = vlz_weighting_db([f for f, _ in pairs])
-    return 10.0 * math.log10(sum(10.0 ** ((lv + w) / 10.0) for (_, lv), w in zip(pairs, weights, strict=True)))
+def _first_weighted(signals: dict[str, Any], name: str) -> dict[str, Any]:
+    weighted = (signals.get(name) or {}).get("weighted") or {}
+    return next(iter(weighted.values()), {})
 
 
 def summarize(kind: str, result: dict[str, Any]) -> dict[str, Any]:
@@ -229,15 +224,21 @@ def summarize(kind: str, result: dict[str, Any]) -> dict[str, Any]:
             values[f"{theory}.rail_displacement_max"] = _signal_max(signals, "rail_displacement")
             values[f"{theory}.foundation_force_max"] = _signal_max(signals, "foundation_force_total")
             band = _first_third_octave(signals, "slab_acceleration")
-            peak = vlz = hz = None
+            peak = hz = None
             if band and band.get("level_db"):
                 levels = band["level_db"]
-                i = max(range(len(levels)), key=lambda j: levels[j])
-                peak, hz, vlz = _num(levels[i]), _num(band["nominal_hz"][i]), _vlz(band)
+                i = max(range(len(levels)), key=lambda j: -math.inf if levels[j] is None else levels[j])
+                peak, hz = _num(levels[i]), _num(band["nominal_hz"][i])
                 vectors[f"{theory}.slab_third_octave"] = {"nominal_hz": band["nominal_hz"], "level_db": levels}
+            force_band = _first_third_octave(signals, "foundation_force_total")
+            if force_band and force_band.get("level_db"):
+                vectors[f"{theory}.foundation_third_octave"] = {
+                    "nominal_hz": force_band["nominal_hz"],
+                    "level_db": force_band["level_db"],
+                }
             values[f"{theory}.slab_level_peak_db"] = peak
             values[f"{theory}.slab_level_peak_hz"] = hz
-            values[f"{theory}.slab_vlz_db"] = vlz
+            values[f"{theory}.slab_vlz_db"] = _num(_first_weighted(signals, "slab_acceleration").get("vlz_db"))
     elif kind == "impact_test":
         theory = (result.get("model") or {}).get("theory", "mindlin")
         frf = next(iter((result.get("frf") or {}).values()), None)
@@ -355,6 +356,48 @@ def _design_name(d: Design) -> str:
     return shown or f"design {d.index}"
 
 
+def _force_curves(done: list[tuple[Design, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Transmitted force (``foundation_force_total``) levels per design, and the insertion loss of every
+    design against the first one (make design 0 the reference, e.g. the slab on very stiff supports)."""
+    from .postprocess import band_level_difference
+
+    levels, losses = [], []
+    ref = done[0][0] if done and done[0][0].index == 0 else None
+    for d, _ in done:
+        for key, band in (d.summary or {}).get("vectors", {}).items():
+            if not key.endswith(".foundation_third_octave"):
+                continue
+            theory = key.split(".", 1)[0]
+            levels.append({"name": f"{_design_name(d)} {theory}", "x": band["nominal_hz"], "y": band["level_db"]})
+            ref_band = (ref.summary or {}).get("vectors", {}).get(key) if ref is not None else None
+            if ref_band is not None and d is not ref:
+                il = band_level_difference(ref_band, band)
+                losses.append({"name": f"{_design_name(d)} {theory}", "x": il["nominal_hz"], "y": il["difference_db"]})
+    band_axis = {"key": "nominal_hz", "label": "band centre frequency", "unit": "Hz"}
+    out = []
+    if levels:
+        out.append(
+            {
+                "key": "foundation_force_third_octave",
+                "title": "One-third-octave level of the force on the tunnel base per design",
+                "x": band_axis,
+                "y": {"key": "level_db", "label": "level re 1 N", "unit": "dB"},
+                "series": levels,
+            }
+        )
+    if losses:
+        out.append(
+            {
+                "key": "insertion_loss",
+                "title": f"Insertion loss against {_design_name(ref)}: L_ref - L (transmitted force)",
+                "x": band_axis,
+                "y": {"key": "insertion_loss_db", "label": "insertion loss", "unit": "dB"},
+                "series": losses,
+            }
+        )
+    return out
+
+
 def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The study's curves: each result column against each varying input (one series per theory, sorted by
     x), plus per-design curves (k_f vs order; one-third-octave slab levels)."""
@@ -421,6 +464,7 @@ def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) 
                     series.append(
                         {"name": f"{_design_name(d)} {theory}", "x": band["nominal_hz"], "y": band["level_db"]}
                     )
+        out += _force_curves(done)
         if series:
             out.append(
                 {

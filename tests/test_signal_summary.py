@@ -68,3 +68,33 @@ def test_every_signal_of_the_default_simulation_is_summarised_and_the_json_stays
             assert len(block["nominal_hz"]) == len(block["exact_hz"]) == len(block["level_db"]) >= 15
     acc = result["signals"]["slab_acceleration"]["third_octave"]
     assert all(b["dropped"]["too_few_bins"][-1] < b["nominal_hz"][0] for b in acc.values())
+
+
+def test_accelerations_carry_vlz_and_the_wk_weighted_rms_of_each_channel():
+    """A 10 Hz tone: VLz = its band level + the −2 dB z weight of the 10 Hz band (GB 10071 table); a_w =
+    A/√2 · 0.988 (ISO 2631-1:1997 Table 3, Wk at 10 Hz).  A 5 Hz tone sits in the flat 4–8 Hz range."""
+    dt, n = 2e-3, 5000  # 10 s: df = 0.1 Hz, both tones on bins
+    t = np.arange(n) * dt
+    a10, a5 = 0.05, 0.02
+    request = {"time_step": dt, "channels": {"a": (a10 * np.sin(2 * np.pi * 10 * t)).tolist()}, "unit": "m/s^2"}
+    request["channels"]["b"] = (a5 * np.sin(2 * np.pi * 5 * t)).tolist()
+    from solver.scenarios import SCENARIOS
+
+    result, _ = run_with_series("signal_analysis", SCENARIOS["signal_analysis"].request_model.model_validate(request))
+    sig = next(iter(result["signals"].values()))
+    w = sig["weighted"]
+    level = 20 * math.log10(a10 / math.sqrt(2) / 1e-6)
+    assert w["a"]["vlz_db"] == pytest.approx(level - 2.0, abs=0.05)
+    assert w["b"]["vlz_db"] == pytest.approx(20 * math.log10(a5 / math.sqrt(2) / 1e-6), abs=0.05)
+    assert w["a"]["wk_rms"] == pytest.approx(a10 / math.sqrt(2) * 0.988, rel=0.01)
+    # A band must hold 3 lines of 0.1 Hz: bandwidth 0.2316 f_m >= 0.3 Hz, so f_m >= 1.30 Hz.
+    assert w["a"]["vlz_missing_bands_hz"] == [1.0, 1.25]
+
+
+def test_signals_other_than_accelerations_have_no_weighted_block():
+    dt = 1e-3
+    request = {"time_step": dt, "channels": {"f": np.sin(np.arange(2000) * 0.3).tolist()}, "unit": "N"}
+    from solver.scenarios import SCENARIOS
+
+    result, _ = run_with_series("signal_analysis", SCENARIOS["signal_analysis"].request_model.model_validate(request))
+    assert next(iter(result["signals"].values())).get("weighted") is None

@@ -150,3 +150,31 @@ def test_simulation_summary_reads_every_theory_and_the_slab_band_levels():
         pairs = [(f, lv) for f, lv in zip(band["nominal_hz"], band["level_db"], strict=True) if f <= 80]
         assert s[f"{theory}.slab_vlz_db"] <= max(lv for _, lv in pairs) + 10 * math.log10(len(pairs))
     assert s["kirchhoff.spring_force_max"] != s["mindlin.spring_force_max"]
+
+
+def test_band_level_difference_uses_the_common_bands_with_levels():
+    from solver.postprocess import band_level_difference
+
+    a = {"nominal_hz": [50.0, 63.0, 80.0, 100.0], "level_db": [100.0, 90.0, None, 80.0]}
+    b = {"nominal_hz": [63.0, 80.0, 100.0, 125.0], "level_db": [85.0, 70.0, 70.0, 60.0]}
+    assert band_level_difference(a, b) == {"nominal_hz": [63.0, 100.0], "difference_db": [5.0, 10.0]}
+
+
+def test_insertion_loss_of_the_floating_slab_against_stiff_supports_is_positive_well_above_its_frequency():
+    """Design 0: the slab on springs 100 × stiffer (floating slab frequency ~10× higher); design 1: the default
+    floating slab (~8 Hz).  Well above √2 × its natural frequency a floating slab isolates: the force on the
+    tunnel base is lower in every band the 0.3 s record resolves (≥ 50 Hz)."""
+    base = canonical("simulation", {"speed": 22.22, "duration": 0.3, "irregularity": {"type": "random", "seed": 3}})
+    stiff = base["track"]["springs"]["vertical_stiffness"] * 100
+    designs = []
+    for i, ov in enumerate([{"track.springs.vertical_stiffness": stiff}, {}]):
+        req = apply_overrides(base, ov)
+        result = run("simulation", SCENARIOS["simulation"].request_model.model_validate(req))
+        designs.append(
+            Design(i, ["stiff", "floating"][i], ov, req, f"j{i}", "succeeded", summarize("simulation", result))
+        )
+    by_key = {c["key"]: c for c in curves("simulation", designs)}
+    assert len(by_key["foundation_force_third_octave"]["series"]) == 2
+    (il,) = by_key["insertion_loss"]["series"]
+    assert il["name"] == "floating mindlin" and min(il["x"]) >= 50.0 and len(il["x"]) >= 8
+    assert all(v > 0 for v in il["y"]), list(zip(il["x"], il["y"], strict=True))
