@@ -61,6 +61,11 @@ class JobOut(BaseModel):
     finished_at: datetime | None = None
     heartbeat_at: datetime | None = None
     duration_seconds: float | None = Field(None, description="Run time of the successful attempt, s")
+    design: dict[str, Any] | None = Field(
+        None,
+        description="A few inputs that tell designs apart in a list (the slab's L, W, h; speed, duration and "
+        "theories where the kind has them), in the request's own layout; GET .../input has all of it",
+    )
     study_id: str | None = Field(None, description="The parameter study this job is a design of, if any")
     study_index: int | None = Field(None, description="Its position in the study's design list")
     links: Links
@@ -85,10 +90,30 @@ class JobOut(BaseModel):
             finished_at=t(job.finished_at),
             heartbeat_at=t(job.heartbeat_at),
             duration_seconds=job.duration_seconds,
+            design=design_summary(job.input),
             study_id=job.study_id,
             study_index=job.study_index,
             links=links(job.id),
         )
+
+
+_DESIGN_KEYS = ("speed", "duration", "theory", "theories", "mode_shape_grid", "mounted")
+
+
+def design_summary(request: Any) -> dict[str, Any] | None:
+    """The inputs of :attr:`JobOut.design`, picked from a canonical request."""
+    if not isinstance(request, dict):
+        return None
+    out: dict[str, Any] = {k: request[k] for k in _DESIGN_KEYS if request.get(k) is not None}
+    for holder in (request, request.get("track")):
+        slab = holder.get("slab") if isinstance(holder, dict) else None
+        if isinstance(slab, dict):
+            dims = {k: slab.get(k) for k in ("length", "width", "thickness")}
+            if holder is request:
+                out["slab"] = dims
+            else:
+                out["track"] = {"slab": dims, "n_slabs": holder.get("n_slabs")}
+    return out or None
 
 
 class JobWithResult(JobOut):
@@ -269,9 +294,11 @@ class Curve(BaseModel):
 
 
 class StudyDetail(StudyOut):
-    children: list[StudyChild]
-    table: StudyTable = Field(..., description="One row per design; results of the children that succeeded")
-    curves: list[Curve]
+    """A study with its children, table and curves (all three null with ``?view=summary``)."""
+
+    children: list[StudyChild] | None = None
+    table: StudyTable | None = Field(None, description="One row per design; results of the children that succeeded")
+    curves: list[Curve] | None = None
 
 
 class StudyPage(BaseModel):

@@ -22,6 +22,12 @@ class Settings(BaseSettings):
     database_url: str = Field("", description="SQLAlchemy URL; empty = sqlite:///<var_dir>/cvfst.db")
     broker_url: str = Field("", description="Celery broker URL; empty = filesystem broker under var_dir")
     queue: str = Field("cvfst", description="Broker queue name")
+    # A worker takes one message at a time (prefetch 1), so the filesystem broker's polling period is the
+    # gap between two jobs: measured 101 ms per empty job at 0.1 s, 17 ms at 0.01 s, for 1.5 % of a core
+    # per idle worker.  Redis needs no polling.
+    broker_poll_seconds: float = Field(
+        0.01, gt=0, le=5, description="Polling period of the embedded filesystem broker, s"
+    )
 
     api_keys: str = Field("", description="Comma-separated API keys; empty disables authentication")
     max_body_bytes: int = Field(1_000_000, description="Largest accepted request body, bytes")
@@ -66,7 +72,7 @@ class Settings(BaseSettings):
                 "data_folder_in": folder,
                 "data_folder_out": folder,
                 "control_folder": str(self.var_dir / "broker-control"),
-                "polling_interval": 0.1,
+                "polling_interval": self.broker_poll_seconds,
             }
         # Redis: a message unacked for longer than this is redelivered; keep it above the hard limit.
         return {"visibility_timeout": int(self.time_limit + 300)}

@@ -451,8 +451,9 @@ class _Base:
             return study
         return (yield from self._op_wait_study_obj(study, deadline, timeout, 1.0, on_progress))
 
-    def _op_study(self, study_id: str) -> Op[Study]:
-        r = yield _Call("GET", f"/v1/studies/{study_id}")
+    def _op_study(self, study_id: str, summary: bool = False) -> Op[Study]:
+        params = {"view": "summary"} if summary else None
+        r = yield _Call("GET", f"/v1/studies/{study_id}", params=params)
         return Study.model_validate(r.json())
 
     def _op_wait_study(self, study_id: str, timeout: float, poll: float, on_progress: Progress | None) -> Op[Study]:
@@ -463,8 +464,8 @@ class _Base:
     def _op_wait_study_obj(
         self, study: Study, deadline: float, timeout: float, poll: float, on_progress: Progress | None
     ) -> Op[Study]:
-        if study.children is None:  # the submission's answer is only the summary
-            study = yield from self._op_study(study.id)
+        # Poll the cheap summary (status, counts, progress: what a progress bar needs); a large study's
+        # table costs the server a pass over every child, so the full detail is fetched once, at the end.
         while True:
             yield from _notify(on_progress, study)
             if study.done:
@@ -473,6 +474,8 @@ class _Base:
             if remaining <= 0:
                 raise WaitTimeout(study, timeout)
             yield _Sleep(min(poll, remaining))
+            study = yield from self._op_study(study.id, summary=True)
+        if study.children is None:
             study = yield from self._op_study(study.id)
         if study.status in ("failed", "cancelled"):
             raise StudyFailed(study)

@@ -125,7 +125,13 @@ def read_study(
     study: VisibleStudyDep,
     session: SessionDep,
     children: Annotated[bool, Query(description="Include the list of children")] = True,
+    view: Annotated[
+        Literal["full", "summary"],
+        Query(description="'summary': status and progress only (cheap, for polling a large study)"),
+    ] = "full",
 ) -> StudyDetail:
+    if view == "summary":
+        return StudyDetail.model_validate(_overview(session, study).model_dump())
     return StudyDetail.model_validate(study_service.detail(session, study, children))
 
 

@@ -45,6 +45,7 @@ def test_children_get_exactly_the_overridden_inputs_and_the_table_their_results(
     for k, h in zip(kids, GRID["slab.thickness"], strict=True):
         want = apply_overrides(base, {"slab.thickness": h})
         assert client.get(f"/v1/jobs/{k['id']}/input").json() == want
+        assert k["design"]["slab"] == {"length": 9.06, "width": 3.15, "thickness": h}  # what the job list shows
         assert run_in_process(k["id"]) == "succeeded"
     d = client.get(f"/v1/studies/{s['id']}").json()
     assert d["status"] == "succeeded" and d["progress"]["fraction"] == 1.0 and d["finished_at"]
