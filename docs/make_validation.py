@@ -399,6 +399,9 @@ def main() -> None:
             section_thin_vs_thick(FIG),
             "",
         ]
+        from docs.validation_studies import section_table2_studies
+
+        parts += [section_table2_studies(FIG), ""]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
     (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")
