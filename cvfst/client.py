@@ -366,18 +366,30 @@ class _Base:
         job = yield from self._op_job(job_id)
         return (yield from self._op_wait_job(job, deadline, timeout, poll, on_progress))
 
+    @staticmethod
+    def _op_poll(
+        obj: T,
+        refresh: Callable[[str], Op[T]],
+        deadline: float,
+        timeout: float,
+        poll: float,
+        on_progress: Progress | None,
+    ) -> Op[T]:
+        """Report and refresh a job or study until it is done (``.done``) or the deadline passes."""
+        while True:
+            yield from _notify(on_progress, obj)
+            if obj.done:
+                return obj
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise WaitTimeout(obj, timeout)
+            yield _Sleep(min(poll, remaining))
+            obj = yield from refresh(obj.id)
+
     def _op_wait_job(
         self, job: Job, deadline: float, timeout: float, poll: float, on_progress: Progress | None
     ) -> Op[Job]:
-        while True:
-            yield from _notify(on_progress, job)
-            if job.done:
-                break
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise WaitTimeout(job, timeout)
-            yield _Sleep(min(poll, remaining))
-            job = yield from self._op_job(job.id)
+        job = yield from self._op_poll(job, self._op_job, deadline, timeout, poll, on_progress)
         if job.status != "succeeded":
             raise JobFailed(job)
         if job.result is None:
@@ -466,15 +478,10 @@ class _Base:
     ) -> Op[Study]:
         # Poll the cheap summary (status, counts, progress: what a progress bar needs); a large study's
         # table costs the server a pass over every child, so the full detail is fetched once, at the end.
-        while True:
-            yield from _notify(on_progress, study)
-            if study.done:
-                break
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise WaitTimeout(study, timeout)
-            yield _Sleep(min(poll, remaining))
-            study = yield from self._op_study(study.id, summary=True)
+        def summary(study_id: str) -> Op[Study]:
+            return self._op_study(study_id, summary=True)
+
+        study = yield from self._op_poll(study, summary, deadline, timeout, poll, on_progress)
         if study.children is None:
             study = yield from self._op_study(study.id)
         if study.status in ("failed", "cancelled"):

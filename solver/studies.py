@@ -356,46 +356,51 @@ def _design_name(d: Design) -> str:
     return shown or f"design {d.index}"
 
 
-def _force_curves(done: list[tuple[Design, dict[str, Any]]]) -> list[dict[str, Any]]:
-    """Transmitted force (``foundation_force_total``) levels per design, and the insertion loss of every
-    design against the first one (make design 0 the reference, e.g. the slab on very stiff supports)."""
+_BAND_AXIS = {"key": "nominal_hz", "label": "band centre frequency", "unit": "Hz"}
+
+
+def _curve(key: str, title: str, x: dict[str, str], y: dict[str, str], series: list) -> list[dict[str, Any]]:
+    """A curve as the API serves it, or nothing when no design has a point for it yet."""
+    return [{"key": key, "title": title, "x": x, "y": y, "series": series}] if series else []
+
+
+def _band_series(done: list[tuple[Design, dict[str, Any]]], suffix: str) -> list[tuple[Design, str, dict]]:
+    """(design, theory, band block) of every summary vector ``<theory><suffix>``."""
+    return [
+        (d, key.split(".", 1)[0], band)
+        for d, _ in done
+        for key, band in (d.summary or {}).get("vectors", {}).items()
+        if key.endswith(suffix)
+    ]
+
+
+def _band_curves(done: list[tuple[Design, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Per design: the one-third-octave slab acceleration levels, the transmitted force
+    (``foundation_force_total``) levels, and the insertion loss against the first design (make design 0 the
+    reference, e.g. the slab on very stiff supports)."""
     from .postprocess import band_level_difference
 
-    levels, losses = [], []
-    ref = done[0][0] if done and done[0][0].index == 0 else None
-    for d, _ in done:
-        for key, band in (d.summary or {}).get("vectors", {}).items():
-            if not key.endswith(".foundation_third_octave"):
-                continue
-            theory = key.split(".", 1)[0]
-            levels.append({"name": f"{_design_name(d)} {theory}", "x": band["nominal_hz"], "y": band["level_db"]})
-            ref_band = (ref.summary or {}).get("vectors", {}).get(key) if ref is not None else None
-            if ref_band is not None and d is not ref:
-                il = band_level_difference(ref_band, band)
-                losses.append({"name": f"{_design_name(d)} {theory}", "x": il["nominal_hz"], "y": il["difference_db"]})
-    band_axis = {"key": "nominal_hz", "label": "band centre frequency", "unit": "Hz"}
-    out = []
-    if levels:
-        out.append(
-            {
-                "key": "foundation_force_third_octave",
-                "title": "One-third-octave level of the force on the tunnel base per design",
-                "x": band_axis,
-                "y": {"key": "level_db", "label": "level re 1 N", "unit": "dB"},
-                "series": levels,
-            }
-        )
-    if losses:
-        out.append(
-            {
-                "key": "insertion_loss",
-                "title": f"Insertion loss against {_design_name(ref)}: L_ref - L (transmitted force)",
-                "x": band_axis,
-                "y": {"key": "insertion_loss_db", "label": "insertion loss", "unit": "dB"},
-                "series": losses,
-            }
-        )
-    return out
+    def series(rows: list[tuple[Design, str, dict]]) -> list[dict[str, Any]]:
+        return [{"name": f"{_design_name(d)} {t}", "x": b["nominal_hz"], "y": b["level_db"]} for d, t, b in rows]
+
+    slab = _band_series(done, ".slab_third_octave")
+    force = _band_series(done, ".foundation_third_octave")
+    ref = {t: b for d, t, b in force if d.index == 0}
+    losses = []
+    for d, t, band in force:
+        if d.index != 0 and t in ref:
+            il = band_level_difference(ref[t], band)
+            losses.append({"name": f"{_design_name(d)} {t}", "x": il["nominal_hz"], "y": il["difference_db"]})
+    reference = next((_design_name(d) for d, _, _ in force if d.index == 0), "design 0")
+    level = {"key": "level_db", "label": "level re 1e-6 m/s^2", "unit": "dB"}
+    return [
+        *_curve("slab_third_octave", "One-third-octave slab acceleration level per design", _BAND_AXIS, level,
+                series(slab)),
+        *_curve("foundation_force_third_octave", "One-third-octave level of the force on the tunnel base per design",
+                _BAND_AXIS, {"key": "level_db", "label": "level re 1 N", "unit": "dB"}, series(force)),
+        *_curve("insertion_loss", f"Insertion loss against {reference}: L_ref - L (transmitted force)", _BAND_AXIS,
+                {"key": "insertion_loss_db", "label": "insertion loss", "unit": "dB"}, losses),
+    ]  # fmt: skip
 
 
 def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) -> list[dict[str, Any]]:
@@ -429,50 +434,17 @@ def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) 
                 )
                 if pts:
                     series.append({"name": name, "x": [p[0] for p in pts], "y": [p[1] for p in pts]})
-            if series:
-                out.append(
-                    {
-                        "key": f"{metric}_vs_{ax['key']}",
-                        "title": f"{label} vs {ax['label']}",
-                        "x": ax,
-                        "y": {"key": metric, "label": label, "unit": unit},
-                        "series": series,
-                    }
-                )
+            y = {"key": metric, "label": label, "unit": unit}
+            out += _curve(f"{metric}_vs_{ax['key']}", f"{label} vs {ax['label']}", ax, y, series)
     if kind == "modal_analysis":
         series = [
             {"name": _design_name(d), "x": list(range(1, len(kf) + 1)), "y": kf}
             for d, _ in done
             if (kf := (d.summary or {}).get("vectors", {}).get("k_f"))
         ]
-        if series:
-            out.append(
-                {
-                    "key": "frequency_ratio_vs_order",
-                    "title": "Frequency ratio k_f = f_Mindlin / f_Kirchhoff vs mode order",
-                    "x": {"key": "order", "label": "mode order N", "unit": "-"},
-                    "y": {"key": "k_f", "label": "k_f", "unit": "-"},
-                    "series": series,
-                }
-            )
+        title = "Frequency ratio k_f = f_Mindlin / f_Kirchhoff vs mode order"
+        order = {"key": "order", "label": "mode order N", "unit": "-"}
+        out += _curve("frequency_ratio_vs_order", title, order, {"key": "k_f", "label": "k_f", "unit": "-"}, series)
     if kind == "simulation":
-        series = []
-        for d, _ in done:
-            for key, band in (d.summary or {}).get("vectors", {}).items():
-                if key.endswith(".slab_third_octave"):
-                    theory = key.split(".", 1)[0]
-                    series.append(
-                        {"name": f"{_design_name(d)} {theory}", "x": band["nominal_hz"], "y": band["level_db"]}
-                    )
-        out += _force_curves(done)
-        if series:
-            out.append(
-                {
-                    "key": "slab_third_octave",
-                    "title": "One-third-octave slab acceleration level per design",
-                    "x": {"key": "nominal_hz", "label": "band centre frequency", "unit": "Hz"},
-                    "y": {"key": "level_db", "label": "level re 1e-6 m/s^2", "unit": "dB"},
-                    "series": series,
-                }
-            )
+        out += _band_curves(done)
     return out

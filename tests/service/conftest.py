@@ -222,6 +222,11 @@ class Proc:
             return ""
 
 
+# Short periods for the fault tests: progress, heartbeats and the reaper within a second; a job is lost after
+# 6 s without a heartbeat (generous: a loaded CI machine can starve the heartbeat thread for seconds).
+FAST_TIMINGS = {"heartbeat_seconds": "0.5", "progress_seconds": "0.2", "stale_seconds": "6", "reaper_seconds": "0.5"}
+
+
 def service_env(**cvfst: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CVFST_")}
     env.update({"PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})

@@ -14,7 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from .conftest import ROOT, Proc, Stack, cli_result, free_port, running_stack, service_env, wait_for
+from .conftest import FAST_TIMINGS, ROOT, Proc, Stack, cli_result, free_port, running_stack, service_env, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(180)]
 
@@ -30,10 +30,7 @@ def stack(pg_url: str, redis_server, tmp_path_factory: pytest.TempPathFactory) -
         broker_url=redis_server.url,
         var_dir=str(tmp / "var"),
         test_scenarios="1",
-        heartbeat_seconds="0.5",
-        progress_seconds="0.2",
-        stale_seconds="6",  # generous: a loaded CI machine can starve the heartbeat thread for seconds
-        reaper_seconds="0.5",
+        **FAST_TIMINGS,
         requeue_seconds="4",
         max_attempts="2",
         soft_time_limit="6",

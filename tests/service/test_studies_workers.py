@@ -17,7 +17,7 @@ import pytest
 from solver.presets import request_sets
 from solver.scenarios import SCENARIOS
 
-from .conftest import Stack, running_stack, service_env, wait_for
+from .conftest import FAST_TIMINGS, Stack, running_stack, service_env, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(420)]
 STUDY_DONE = {"succeeded", "partial", "failed", "cancelled"}
@@ -31,10 +31,7 @@ def stack(pg_url: str, redis_server, tmp_path_factory: pytest.TempPathFactory) -
         broker_url=redis_server.url,
         var_dir=str(tmp / "var"),
         test_scenarios="1",
-        heartbeat_seconds="0.5",
-        progress_seconds="0.2",
-        stale_seconds="6",
-        reaper_seconds="0.5",
+        **FAST_TIMINGS,
     )
     with running_stack(env, tmp, workers=2) as s:
         yield s
