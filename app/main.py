@@ -19,6 +19,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .kinds import public_scenarios
 from .routers import dashboard, jobs, ops, presets, results, scenarios, studies
+from .schemas import StudyRequest
 from .settings import get_settings
 
 log = logging.getLogger("cvfst.api")
@@ -93,18 +94,19 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 
 def _openapi(app: FastAPI) -> dict[str, Any]:
-    """Document each submission body as its solver request model (the route takes a raw object so that
-    validation, and its error shape, stay in the service layer)."""
+    """Document each submission body as its request model (a solver request model, or the study request): the
+    routes take a raw object so that validation, and its error shape, stay in the service layer."""
     if app.openapi_schema:
         return app.openapi_schema
     schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
     components = schema.setdefault("components", {}).setdefault("schemas", {})
-    models = {k: s.request_model for k, s in public_scenarios().items()}
+    models = {k: s.request_model for k, s in public_scenarios().items()} | {"study": StudyRequest}
     for path_item in schema.get("paths", {}).values():
         op = path_item.get("post")
-        if not op or "x-cvfst-kind" not in op:
+        key = op and (op.get("x-cvfst-kind") or op.get("x-cvfst-body"))
+        if not key:
             continue
-        model = models[op["x-cvfst-kind"]]
+        model = models[key]
         body = model.model_json_schema(ref_template="#/components/schemas/{model}")
         components.update(body.pop("$defs", {}))
         components[model.__name__] = body

@@ -60,6 +60,7 @@ VisibleStudyDep = Annotated[Study, Depends(visible_study)]
         413: {"model": ErrorOut},
         422: {"model": ErrorOut, "description": "Invalid study or design, or estimated cost over the limits"},
     },
+    openapi_extra={"x-cvfst-body": "study"},
 )
 async def submit_study(
     response: Response,

@@ -153,3 +153,67 @@ def test_fuzz_job_routes_never_5xx(fuzz_client):
         assert r.status_code in (200, 422), (params, r.status_code, r.text[:200])
 
     check()
+
+
+STUDY_PATHS = [
+    "slab.thickness",
+    "slab.length",
+    "slab.poisson_ratio",
+    "n_modes",
+    "speed",
+    "track.slab.thickness",
+    "track.n_slabs",
+    "track.springs.vertical_stiffness",
+    "observe.points.0.0",
+    "terms",
+    "duration",
+    "nope.x",
+    "",
+    "a..b",
+]
+
+
+def test_fuzz_study_bodies_never_5xx_and_a_refused_study_stores_nothing(fuzz_client):
+    """Studies of the three kinds with bases drawn from each request schema, grids and overrides over real and
+    wrong paths with junk values: never a 5xx, and a 422 leaves no job and no study behind."""
+    spec = fuzz_client.get("/openapi.json").json()
+    components = spec["components"]["schemas"]
+    bases = {
+        "modal_analysis": ("ModalAnalysisRequest", {"n_modes": 4}),
+        "simulation": ("SimulationRequest", {"speed": 22.22, "duration": 0.2}),
+        "impact_test": ("ImpactTestRequest", {"duration": 0.2}),
+    }
+    values = st.lists(st.one_of(st.floats(-1, 30), junk_scalar), min_size=0, max_size=3)
+    paths = st.sampled_from(STUDY_PATHS)
+    study = st.sampled_from(sorted(bases)).flatmap(
+        lambda kind: st.fixed_dictionaries(
+            {"kind": st.just(kind)},
+            optional={
+                # mostly a valid base, so that the variations are what is tested
+                "base": st.one_of(
+                    st.just(bases[kind][1]),
+                    st.just(bases[kind][1]),
+                    from_schema(components[bases[kind][0]], components),
+                ),
+                "grid": st.dictionaries(paths, values, max_size=2),
+                "overrides": st.lists(st.dictionaries(paths, st.one_of(st.floats(-1, 30), junk)), max_size=3),
+                "labels": st.lists(st.text(max_size=5), max_size=3),
+                "name": st.text(max_size=10),
+            },
+        )
+    )
+
+    def stored() -> tuple[int, int]:
+        return fuzz_client.get("/v1/jobs").json()["total"], fuzz_client.get("/v1/studies").json()["total"]
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None)
+    @given(st.one_of(study, study, study, with_extra_key(study)))
+    def check(body: Any) -> None:
+        before = stored()
+        raw = json.dumps(body, allow_nan=True).encode()
+        r = fuzz_client.post("/v1/studies", content=raw, headers={"content-type": "application/json"})
+        assert r.status_code in (200, 202, 422), (raw[:300], r.status_code, r.text[:300])
+        if r.status_code == 422:
+            assert stored() == before, raw[:300]
+
+    check()
