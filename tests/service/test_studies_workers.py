@@ -123,3 +123,26 @@ def test_cancelling_a_study_stops_the_rest(stack: Stack):
     job = stack.submit("/v1/modal-analyses", {"n_modes": 3, "theories": ["kirchhoff"], "terms": {"x": 5, "y": 4}})
     assert stack.wait_status(job["id"], {"succeeded", "failed"}, 20)["status"] == "succeeded"
     assert stack.http.get(f"/v1/studies/{sid}").json()["counts"]["cancelled"] == 8  # nothing ran afterwards
+
+
+def test_a_worker_killed_mid_study_loses_nothing(stack: Stack):
+    """SIGKILL one of the two workers while both run a child: its child is re-queued by the reaper and the
+    study still ends succeeded, every design run to completion exactly once."""
+    body = {"kind": "_sleep", "base": {"seconds": 2, "steps": 20}, "grid": {"tag": list("abcd")}}
+    sid = stack.http.post("/v1/studies", json=body).json()["id"]
+    wait_for(lambda: stack.http.get(f"/v1/studies/{sid}").json()["counts"]["running"] == 2, 30, 0.2, what="2 running")
+    victim = stack.workers[0]
+    victim.kill()
+    stack.workers.remove(victim)
+    stack.start_worker()  # back to two, as the supervisor of `cvfst serve` would do
+    d = wait_for(
+        lambda: (d := stack.http.get(f"/v1/studies/{sid}").json())["status"] in STUDY_DONE and d,
+        90,
+        0.5,
+        what=f"the study to finish\n{stack.logs()}",
+    )
+    assert d["status"] == "succeeded" and d["counts"]["succeeded"] == 4, d["counts"]
+    attempts = sorted(stack.http.get(f"/v1/jobs/{c['job_id']}").json()["attempts"] for c in d["children"])
+    assert attempts[-1] == 2 and attempts[:-1] == [1, 1, 1], attempts  # only the killed worker's child ran twice
+    tags = {stack.http.get(f"/v1/jobs/{c['job_id']}/result").json()["tag"] for c in d["children"]}
+    assert tags == set("abcd")
