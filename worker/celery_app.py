@@ -14,6 +14,9 @@ TASK_NAME = "cvfst.run_job"
 def make_celery(s: Settings) -> Celery:
     s.ensure_dirs()
     celery = Celery("cvfst", broker=s.resolved_broker_url, include=["worker.tasks"])
+    if s.resolved_broker_url.startswith("filesystem"):
+        # kombu's filesystem transport with an atomic publish (see worker/fs_broker.py).
+        celery.conf.broker_transport = "worker.fs_broker:Transport"
     celery.conf.update(
         broker_transport_options=s.broker_transport_options,
         broker_connection_retry_on_startup=True,
