@@ -185,13 +185,15 @@ def submit(
 def send_children(session_factory: Any, child_ids: list[str]) -> None:
     """Put the children on the broker (after the response: a large study must not hold the POST).  A child
     that cannot be sent is marked unsent; the reaper sends it later."""
-    unsent = []
-    for job_id in child_ids:
+    unsent: list[str] = []
+    for k, job_id in enumerate(child_ids):
         try:
             job_service.send(job_id)
         except Exception as exc:
-            log.warning("could not enqueue study child %s (the reaper will retry): %r", job_id, exc)
-            unsent.append(job_id)
+            # The broker is away: the rest would fail too, each after its retries; leave them to the reaper.
+            unsent = child_ids[k:]
+            log.warning("could not enqueue %d study children (the reaper will send them): %r", len(unsent), exc)
+            break
     if unsent:
         with session_factory() as session:
             session.execute(update(Job).where(Job.id.in_(unsent), Job.status == "queued").values(enqueued_at=None))

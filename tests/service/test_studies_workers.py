@@ -146,3 +146,24 @@ def test_a_worker_killed_mid_study_loses_nothing(stack: Stack):
     assert attempts[-1] == 2 and attempts[:-1] == [1, 1, 1], attempts  # only the killed worker's child ran twice
     tags = {stack.http.get(f"/v1/jobs/{c['job_id']}/result").json()["tag"] for c in d["children"]}
     assert tags == set("abcd")
+
+
+def test_a_study_submitted_while_the_broker_is_down_runs_when_it_is_back(stack: Stack, redis_server):
+    redis_server.stop()
+    try:
+        r = stack.http.post(
+            "/v1/studies", json={"kind": "_sleep", "base": {"seconds": 0.1}, "grid": {"tag": list("xyz")}}
+        )
+        assert r.status_code == 202, r.text  # the database took it
+        sid = r.json()["id"]
+        time.sleep(2)  # the background send fails meanwhile
+        assert stack.http.get(f"/v1/studies/{sid}").json()["counts"]["queued"] == 3
+    finally:
+        redis_server.start()
+    d = wait_for(
+        lambda: (d := stack.http.get(f"/v1/studies/{sid}").json())["status"] in STUDY_DONE and d,
+        60,
+        0.5,
+        what=f"the study to run once the broker is back\n{stack.logs()}",
+    )
+    assert d["status"] == "succeeded" and d["counts"]["succeeded"] == 3
