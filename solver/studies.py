@@ -272,9 +272,11 @@ class Design:
     summary: dict[str, Any] | None
 
 
-def _result_columns(kind: str, theories: list[str]) -> list[dict[str, str]]:
+def _result_columns(kind: str, theories: list[str], designs: list[Design]) -> list[dict[str, str]]:
     cols: list[dict[str, str]] = []
     spec = {"modal_analysis": _MODAL_COLUMNS, "simulation": _SIM_COLUMNS, "impact_test": _IMPACT_COLUMNS}.get(kind, ())
+    if kind == "modal_analysis" and all(d.request.get("springs") is None for d in designs):
+        spec = tuple(c for c in spec if c[0] != "floating_slab_hz")  # free slabs have no floating-slab frequency
     for theory in theories:
         for key, label, unit in spec:
             cols.append({"key": f"{theory}.{key}", "label": f"{label} ({theory})", "unit": unit, "group": "result"})
@@ -319,7 +321,7 @@ def table(kind: str, designs: list[Design]) -> dict[str, Any]:
         {"key": "eta2", "label": "η2 = L/W", "unit": "-", "group": "size"},
     ]
     theories = _theories(kind, designs[0].request) if designs else []
-    result_cols = _result_columns(kind, theories)
+    result_cols = _result_columns(kind, theories, designs)
     columns += result_cols
     rows = []
     for d in designs:

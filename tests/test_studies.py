@@ -105,7 +105,7 @@ def test_modal_table_and_curves_carry_each_designs_own_numbers():
         assert math.isclose(v["eta1"], d.request["slab"]["thickness"] / 3.15)
         assert v["mindlin.f1_hz"] == result["results"]["mindlin"]["elastic_frequencies_hz"][0]
         assert v["k_f.3"] == result["frequency_ratio"][2]
-        assert v["mindlin.floating_slab_hz"] is None  # a free slab has none
+    assert "mindlin.floating_slab_hz" not in keys  # free slabs have no floating-slab frequency
     by_key = {c["key"]: c for c in curves("modal_analysis", designs, tab)}
     kf_order = by_key["frequency_ratio_vs_order"]
     assert [s["y"] for s in kf_order["series"]] == [r["frequency_ratio"] for _, r in runs]
@@ -178,3 +178,20 @@ def test_insertion_loss_of_the_floating_slab_against_stiff_supports_is_positive_
     (il,) = by_key["insertion_loss"]["series"]
     assert il["name"] == "floating mindlin" and min(il["x"]) >= 50.0 and len(il["x"]) >= 8
     assert all(v > 0 for v in il["y"]), list(zip(il["x"], il["y"], strict=True))
+
+
+def test_slabs_on_springs_report_the_floating_slab_frequency_near_the_rigid_estimate():
+    springs = {
+        "stiffness": 6.9e6,
+        "damping": 0.0,
+        "positions": [[x, y] for x in (0.63, 4.53, 8.43) for y in (0.5, 2.65)],
+    }
+    base = canonical("modal_analysis", {"theories": ["mindlin"], "n_modes": 4, "springs": springs})
+    result = run("modal_analysis", SCENARIOS["modal_analysis"].request_model.model_validate(base))
+    d = Design(0, None, {}, base, "j", "succeeded", summarize("modal_analysis", result))
+    row = table("modal_analysis", [d])["rows"][0]["values"]
+    assert row["mindlin.floating_slab_hz"] == result["results"]["mindlin"]["floating_slab_frequency_hz"]
+    # six springs under a 35.7 t slab: sqrt(6 k / m) / 2π ≈ 5.4 Hz; the flexible slab is a little lower
+    estimate = result["springs"]["rigid_heave_estimate_hz"]
+    assert math.isclose(estimate, math.sqrt(6 * 6.9e6 / (9.06 * 3.15 * 0.5 * 2500)) / (2 * math.pi), rel_tol=1e-9)
+    assert 0.9 * estimate < row["mindlin.floating_slab_hz"] <= estimate * 1.0001

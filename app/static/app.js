@@ -824,11 +824,16 @@ function renderStudy(s, id) {
         x: srs.x, y: srs.y, name: srs.name, type: "scatter", mode: "lines+markers",
         line: { color: P.COLORS[srs.name] || P.colour(k), width: 2 }, marker: { size: 6 },
       }));
-      // Many series: the legend goes to the right of the axes, clear of the title.
-      const legend = c.series.length > 3
-        ? { legend: { orientation: "v", x: 1.02, xanchor: "left", y: 1, yanchor: "top", font: { size: 10 } } }
-        : {};
-      P.draw($(`#curve-${i}`), traces, P.layout(c.title, P.axis(c.x.label, c.x.unit), P.axis(c.y.label, c.y.unit), legend));
+      // Many series: the legend goes to the right of the axes, clear of the title; very many (a large
+      // study's per-design curves): no legend, the design shows on hover.
+      const legend = c.series.length > 30
+        ? { showlegend: false }
+        : c.series.length > 3
+          ? { legend: { orientation: "v", x: 1.02, xanchor: "left", y: 1, yanchor: "top", font: { size: 10 } } }
+          : {};
+      // Band levels and insertion losses are read against a logarithmic frequency axis.
+      const xaxis = P.axis(c.x.label, c.x.unit, c.x.unit === "Hz" ? { type: "log" } : undefined);
+      P.draw($(`#curve-${i}`), traces, P.layout(c.title, xaxis, P.axis(c.y.label, c.y.unit), legend));
     });
   }
   // Children
