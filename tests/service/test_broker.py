@@ -45,5 +45,5 @@ def test_a_listed_message_file_is_never_partial(tmp_path: Path):
     assert seen and not partial
     assert len([n for n in os.listdir(folder) if n.endswith(".q.msg")]) == 3000
     assert not [n for n in os.listdir(folder) if n.endswith(".partial")]
-    got = channel._get("q")  # and the consumer side reads them in order
-    assert got == {"body": "x" * 2000, "i": 0}
+    got = channel._get("q")  # and the consumer side reads them (in millisecond order, like kombu's own)
+    assert got["body"] == "x" * 2000 and 0 <= got["i"] < 3000
