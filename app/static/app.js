@@ -792,7 +792,10 @@ function renderStudy(s, id) {
       }
     });
   }
-  // The result table
+  // The result table; an unlabelled design is named by its overrides (e.g. "thickness=0.2, length=6.46").
+  const overridesOf = Object.fromEntries((s.children || []).map((c) => [c.index, c.overrides || {}]));
+  const rowName = (r) => r.label || Object.entries(overridesOf[r.index] || {})
+    .map(([k, v]) => `${k.split(".").pop()}=${typeof v === "number" ? num(v) : JSON.stringify(v)}`).join(", ") || `design ${r.index}`;
   const t = s.table || { columns: [], rows: [] };
   const cols = t.columns || [];
   const groups = [];
@@ -807,7 +810,7 @@ function renderStudy(s, id) {
   setHTML($("#study-table"), `<div class="card-head"><h2>Results table</h2><div>${downloadLink(csv, "Download CSV")}</div></div>
     <div class="table-wrap"><table class="grid study-table"><thead>${groupRow}<tr><th>#</th><th>Design</th><th>Status</th>
       ${cols.map((c) => `<th class="num" title="${esc(c.key)}">${esc(c.label)}${c.unit ? `<br><span class="unit">[${esc(c.unit)}]</span>` : ""}</th>`).join("")}</tr></thead>
-    <tbody>${(t.rows || []).map((r) => `<tr><td>${r.index}</td><td class="nowrap">${r.job_id ? `<a href="#/jobs/${esc(r.job_id)}">${esc(r.label)}</a>` : esc(r.label)}</td>
+    <tbody>${(t.rows || []).map((r) => `<tr><td>${r.index}</td><td class="nowrap">${r.job_id ? `<a href="#/jobs/${esc(r.job_id)}">${esc(rowName(r))}</a>` : esc(rowName(r))}</td>
       <td>${statusBadge(r.status)}</td>${cols.map((c) => `<td class="num">${num(r.values ? r.values[c.key] : null)}</td>`).join("")}</tr>`).join("") ||
       `<tr class="empty"><td colspan="${3 + cols.length}">No rows yet.</td></tr>`}</tbody></table></div>`);
   // Curves
@@ -815,8 +818,11 @@ function renderStudy(s, id) {
   const sig = JSON.stringify(curves);
   const cc = $("#study-curves");
   cc.hidden = !curves.length;
-  if (curves.length && cc.__sig !== sig) {
+  // A large running study changes its curves at every poll: redraw them at most every 15 s until it ends.
+  const throttled = s.designs > 100 && !STUDY_TERMINAL.has(s.status) && Date.now() - (cc.__drawn || 0) < 15000;
+  if (curves.length && cc.__sig !== sig && !throttled) {
     cc.__sig = sig;
+    cc.__drawn = Date.now();
     const box = $("#curves");
     box.innerHTML = curves.map((c, i) => `<div class="plot" id="curve-${i}"></div>`).join("");
     curves.forEach((c, i) => {
