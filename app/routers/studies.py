@@ -153,7 +153,7 @@ def read_table(
             media_type="text/csv",
             headers={"Content-Disposition": f'attachment; filename="study-{study.id}.csv"'},
         )
-    return StudyTable.model_validate(study_service.detail(session, study, children=False)["table"])
+    return StudyTable.model_validate(study_service.table_of(session, study))
 
 
 @router.get(

@@ -355,9 +355,14 @@ def detail(session: Session, study: Study, children: bool = True) -> dict[str, A
     return out
 
 
-def table_csv(session: Session, study: Study) -> str:
+def table_of(session: Session, study: Study) -> dict[str, Any]:
+    """The study table alone (no counts, no curves)."""
     _, designs = designs_of(session, study)
-    tab = study_math.table(study.kind, designs)
+    return study_math.table(study.kind, designs)
+
+
+def table_csv(session: Session, study: Study) -> str:
+    tab = table_of(session, study)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     head = ["index", "label", "job_id", "status"]

@@ -79,6 +79,16 @@ def settings_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[di
     reset_settings()
 
 
+# A short simulation (3 slabs, 0.05 s) for the tests that need a time-domain result.
+SHORT_SIMULATION = {
+    "speed": 22.22,
+    "track": {"n_slabs": 3, "slab_cutoff_hz": 300},
+    "duration": 0.05,
+    "irregularity": {"type": "random", "class": 6, "short_wave": True, "seed": 1},
+    "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
+}
+
+
 def run_in_process(job_id: str) -> str:
     """Run a job's Celery task in this process (tests without a worker process)."""
     from worker.tasks import run_job
@@ -251,14 +261,10 @@ def start_api(env: dict[str, str], log: Path, port: int) -> Proc:
     return proc
 
 
-def cli_result(request: dict[str, Any], tmp: Path) -> dict[str, Any]:
-    """What ``cvfst modal`` prints for ``request`` (one BLAS thread, as in the worker)."""
-    import json
-
-    path = tmp / f"request-{uuid.uuid4().hex[:6]}.json"
-    path.write_text(json.dumps(request))
+def run_cli(*args: str) -> str:
+    """Standard output of ``cvfst ARGS`` run as a subprocess (one BLAS thread, as in the worker)."""
     out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "modal", str(path)],
+        [sys.executable, "-m", "app.cli", *args],
         env=service_env(),
         cwd=ROOT,
         capture_output=True,
@@ -266,7 +272,33 @@ def cli_result(request: dict[str, Any], tmp: Path) -> dict[str, Any]:
         timeout=120,
         check=True,
     )
-    return json.loads(out.stdout)
+    return out.stdout
+
+
+def cli_result(request: dict[str, Any], tmp: Path) -> dict[str, Any]:
+    """What ``cvfst modal`` prints for ``request``."""
+    import json
+
+    path = tmp / f"request-{uuid.uuid4().hex[:6]}.json"
+    path.write_text(json.dumps(request))
+    return json.loads(run_cli("modal", str(path)))
+
+
+def assert_same_json(a: object, b: object, path: str = "") -> None:
+    """Equal structure, strings and integers; floats to 1e-9 (a test process may run BLAS with more threads
+    than the CLI or the worker, which changes the last bits of a few sums)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), path
+        for k in a:
+            assert_same_json(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same_json(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-12), path
+    else:
+        assert a == b, path
 
 
 class Stack:

@@ -16,8 +16,8 @@ import pytest
 
 from cvfst.client import Client
 
-from .conftest import ROOT, free_port, service_env, start_api, wait_for
-from .test_client import MODAL, SHORT_SIM, SLOW_SIM, Server, assert_close, server  # noqa: F401 - fixture
+from .conftest import ROOT, assert_same_json, free_port, service_env, start_api, wait_for
+from .test_client import MODAL, SHORT_SIM, SLOW_SIM, Server, server  # noqa: F401 - fixture
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(120)]
 
@@ -48,7 +48,7 @@ def test_submit_wait_prints_the_job_with_its_result(server: Server, tmp_path: Pa
     assert "succeeded" in out.stderr  # progress lines (stderr is not a terminal here)
     job = json.loads(out.stdout)
     assert job["status"] == "succeeded" and job["kind"] == "modal_analysis"
-    assert_close(job["result"], run("modal_analysis", MODAL))
+    assert_same_json(job["result"], run("modal_analysis", MODAL))
     # Without --wait: the accepted job, no result; --kind given, request from standard input.
     out = cvfst(server, "submit", "-", "--kind", "modal_analysis", stdin=json.dumps({**MODAL, "n_modes": 4}))
     assert out.returncode == 0 and "inferred" not in out.stderr

@@ -6,7 +6,6 @@ starts late, a dead port and a TCP proxy that loses the first answer.  Nothing o
 from __future__ import annotations
 
 import asyncio
-import math
 import socket
 import subprocess
 import sys
@@ -15,7 +14,6 @@ import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import httpx
 import pytest
@@ -34,7 +32,7 @@ from cvfst.client import (
     WaitTimeout,
 )
 
-from .conftest import Proc, free_port, service_env, start_api, wait_for
+from .conftest import Proc, assert_same_json, free_port, service_env, start_api, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(120)]
 
@@ -93,22 +91,6 @@ def client(server: Server) -> Iterator[Client]:
         yield c
 
 
-def assert_close(a: Any, b: Any, path: str = "") -> None:
-    """Equal JSON, floats to 1e-9 relative (this process may use more BLAS threads than the worker)."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), path
-        for k in a:
-            assert_close(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            assert_close(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) and not isinstance(b, bool):
-        assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12), f"{path}: {a} != {b}"
-    else:
-        assert a == b, path
-
-
 # --------------------------------------------------------------------------------------------------
 # Jobs
 
@@ -121,7 +103,7 @@ def test_submit_wait_gives_the_local_solvers_result(client: Client):
     assert isinstance(job, Job) and job.kind == "modal_analysis" and job.status == "succeeded"
     assert job.progress.fraction == 1.0 and job.attempts == 1 and job.error is None and job.study_id is None
     assert seen and seen[-1].status == "succeeded"
-    assert_close(job.result, run("modal_analysis", MODAL))
+    assert_same_json(job.result, run("modal_analysis", MODAL))
     assert client.result(job.id) == job.result
     assert client.job(job.id).status == "succeeded" and client.job(job.id).result is None
     assert client.wait(job.id, timeout=10).result == job.result

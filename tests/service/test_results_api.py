@@ -13,15 +13,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from .conftest import make_client, reset_settings, run_in_process
+from .conftest import SHORT_SIMULATION, make_client, reset_settings, run_cli, run_in_process
 
-SHORT = {
-    "speed": 22.22,
-    "track": {"n_slabs": 3, "slab_cutoff_hz": 300},
-    "duration": 0.05,
-    "irregularity": {"type": "random", "class": 6, "short_wave": True, "seed": 1},
-    "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
-}
+SHORT = SHORT_SIMULATION
 MODAL = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 21, "ny": 9}}
 
 
@@ -199,24 +193,12 @@ def test_signal_analysis_job_summarises_a_measured_signal_and_serves_it(env):
 
 def test_cli_spectrum_reads_the_csv_the_api_writes(env, tmp_path):
     import json
-    import subprocess
-    import sys
-
-    from .conftest import ROOT, service_env
 
     c, job = env["client"], env["ids"]["sim"]
     path = tmp_path / "acc.csv"
     path.write_text(c.get(f"/v1/jobs/{job}/signals/slab_acceleration", params={"format": "csv"}).text)
-    out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "spectrum", "--name", "slab_acceleration", str(path)],
-        env=service_env(),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-    )
-    mine = json.loads(out.stdout)["signals"]["slab_acceleration"]
+    stdout = run_cli("spectrum", "--name", "slab_acceleration", str(path))
+    mine = json.loads(stdout)["signals"]["slab_acceleration"]
     theirs = env["result"]["signals"]["slab_acceleration"]
     assert mine["unit"] == "m/s^2" and mine["channels"] == theirs["channels"]
     for ch in theirs["channels"]:  # same record, same summary (the time step is re-derived from the column)

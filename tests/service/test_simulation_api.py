@@ -7,8 +7,6 @@ heartbeat/progress, result + arrays in one transaction).  The stored result and 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -16,59 +14,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .conftest import ROOT, make_client, service_env, wait_for
+from .conftest import SHORT_SIMULATION, assert_same_json, make_client, run_cli, run_in_process, wait_for
 
-SHORT = {
-    "speed": 22.22,
-    "track": {"n_slabs": 3, "slab_cutoff_hz": 300},
-    "duration": 0.05,
-    "irregularity": {"type": "random", "class": 6, "short_wave": True, "seed": 1},
-    "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
-}
+SHORT = SHORT_SIMULATION
 IMPACT = {"track": {"n_slabs": 1, "slab_cutoff_hz": 300}, "point": [4.53, 0.825], "duration": 0.2}
-
-
-def run_in_process(job_id: str) -> str:
-    from worker.tasks import run_job
-
-    return run_job(job_id)
 
 
 def cli_series(command: str, request: dict, tmp: Path) -> tuple[dict, dict[str, np.ndarray]]:
     path, series = tmp / f"{command}.json", tmp / f"{command}.npz"
     path.write_text(json.dumps(request))
-    out = subprocess.run(
-        [sys.executable, "-m", "app.cli", command, "--series", str(series), str(path)],
-        env=service_env(),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-    )
+    stdout = run_cli(command, "--series", str(series), str(path))
     with np.load(series) as npz:
-        return json.loads(out.stdout), {k: npz[k] for k in npz.files}
+        return json.loads(stdout), {k: npz[k] for k in npz.files}
 
 
 def without_timing(result: dict) -> dict:
     return {k: v for k, v in result.items() if k != "timing"}
-
-
-def assert_same_json(a: object, b: object, path: str = "") -> None:
-    """Equal structure, strings and integers; floats to 1e-9 (this test process may run BLAS with more
-    threads than the CLI, which changes the last bits of a few sums)."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), path
-        for k in a:
-            assert_same_json(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            assert_same_json(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) or isinstance(b, float):
-        assert a == pytest.approx(b, rel=1e-9, abs=1e-12), path
-    else:
-        assert a == b, path
 
 
 def test_simulation_job_result_and_arrays_equal_the_cli(client, tmp_path):
