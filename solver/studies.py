@@ -18,6 +18,7 @@ from typing import Any
 __all__ = [
     "OverrideError",
     "apply_overrides",
+    "check_path",
     "curves",
     "expand_designs",
     "size_ratios",
@@ -84,38 +85,47 @@ def _segments(path: str) -> list[str]:
     return parts
 
 
-def apply_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """A deep copy of ``base`` with each ``dotted.path`` set to its value.
+def _locate(root: Any, path: str) -> tuple[Any, str | int]:
+    """The container holding the field at ``dotted.path`` and its key there (an int for a list).
 
-    Every path must exist in ``base`` (a canonical request has every field, so a missing name is a typo);
-    a field that is null is set as a whole (``"springs": {...}``), not through its members.  Raises
-    OverrideError.
-    """
+    Every path must exist (a canonical request has every field, so a missing name is a typo); a field that
+    is null is set as a whole (``"springs": {...}``), not through its members.  Raises OverrideError."""
+    parts = _segments(path)
+    node: Any = root
+    for depth, key in enumerate(parts):
+        last = depth == len(parts) - 1
+        where = ".".join(parts[:depth]) or "the request"
+        if isinstance(node, dict):
+            if key in node and last:
+                return node, key
+            if key not in node or node[key] is None:
+                have = ", ".join(sorted(node)) if node else "none"
+                state = "is null (set the whole object instead)" if key in node else "does not exist"
+                raise OverrideError(path, f"'{key}' in {where} {state}; fields: {have}")
+            node = node[key]
+        elif isinstance(node, list):
+            if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
+                raise OverrideError(path, f"{where} is a list of {len(node)}; '{key}' is not an index in it")
+            if last:
+                return node, int(key)
+            node = node[int(key)]
+        else:
+            raise OverrideError(path, f"{where} is a value ({node!r}), not an object or a list")
+    raise AssertionError("unreachable: a path has at least one segment")
+
+
+def check_path(base: dict[str, Any], path: str) -> None:
+    """Raise OverrideError if ``path`` cannot be overridden in ``base`` (nothing is copied)."""
+    _locate(base, path)
+
+
+def apply_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``base`` with each ``dotted.path`` set to its value (see :func:`_locate` for the rules;
+    raises OverrideError)."""
     out = copy.deepcopy(base)
     for path, value in overrides.items():
-        parts = _segments(path)
-        node: Any = out
-        for depth, key in enumerate(parts):
-            last = depth == len(parts) - 1
-            where = ".".join(parts[:depth]) or "the request"
-            if isinstance(node, dict):
-                if key in node and last:
-                    node[key] = copy.deepcopy(value)
-                elif key not in node or node[key] is None:
-                    have = ", ".join(sorted(node)) if node else "none"
-                    state = "is null (set the whole object instead)" if key in node else "does not exist"
-                    raise OverrideError(path, f"'{key}' in {where} {state}; fields: {have}")
-                else:
-                    node = node[key]
-            elif isinstance(node, list):
-                if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
-                    raise OverrideError(path, f"{where} is a list of {len(node)}; '{key}' is not an index in it")
-                if last:
-                    node[int(key)] = copy.deepcopy(value)
-                else:
-                    node = node[int(key)]
-            else:
-                raise OverrideError(path, f"{where} is a value ({node!r}), not an object or a list")
+        container, key = _locate(out, path)
+        container[key] = copy.deepcopy(value)
     return out
 
 

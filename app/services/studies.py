@@ -52,13 +52,18 @@ def _request(payload: Any) -> StudyRequest:
 def _check_paths(base: dict[str, Any], spec: StudyRequest) -> None:
     """Every override path must exist in the base: reported once, at the place it was written."""
     errors = []
+    problems: dict[str, str | None] = {}  # path -> why it cannot be overridden (checked once per path)
     for loc, path in [(["grid", p], p) for p in spec.grid or {}] + [
         (["overrides", i, p], p) for i, o in enumerate(spec.overrides or []) for p in o
     ]:
-        try:
-            study_math.apply_overrides(base, {path: None})
-        except study_math.OverrideError as exc:
-            errors.append({"loc": ["body", *loc], "msg": exc.message, "type": "value_error.path"})
+        if path not in problems:
+            try:
+                study_math.check_path(base, path)
+                problems[path] = None
+            except study_math.OverrideError as exc:
+                problems[path] = exc.message
+        if problems[path] is not None:
+            errors.append({"loc": ["body", *loc], "msg": problems[path], "type": "value_error.path"})
     for path, values in (spec.grid or {}).items():
         if not values:
             errors.append({"loc": ["body", "grid", path], "msg": "needs at least one value", "type": "value_error"})
