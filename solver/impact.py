@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .dynamics import ContactState, parked_system, zhai_integrate
 from .postprocess import frf_accelerance
 from .simulation import Signal
@@ -126,6 +127,7 @@ def bare_slab_accelerance(
     return out
 
 
+@single_threaded_blas
 def hammer_test(
     track: FloatingSlabTrack | TrackModel,
     point: tuple[float, float],

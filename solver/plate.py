@@ -23,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .beams import BeamFunctions, count_roots_below_cutoff, free_free_beam_functions, timoshenko_parameters
 from .slab import Slab, SpringSupport
 
@@ -485,6 +486,7 @@ def _deflection_content(basis: PlateBasis, w_coeff: np.ndarray, slab: Slab) -> t
     return dominant, vertical
 
 
+@single_threaded_blas
 def modal_analysis(
     slab: Slab,
     theory: Theory = "mindlin",

@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from . import __version__
+from ._blas import single_threaded_blas
 from .impact import HalfSine, SampledForce, hammer_test
 from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
@@ -120,6 +121,7 @@ def _theory_result(modes: PlateModes, n_modes: int, grid: tuple[int, int] | None
     return result
 
 
+@single_threaded_blas
 def run_modal_analysis(request: ModalAnalysisRequest, progress: Progress = _no_progress) -> dict[str, Any]:
     """Run a modal analysis request; returns a dict matching :class:`ModalAnalysisResult`."""
     slab = request.slab.to_slab()
@@ -384,6 +386,7 @@ def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, 
     return irr, info
 
 
+@single_threaded_blas
 def run_simulation_with_series(request: SimulationRequest, progress: Progress = _no_progress) -> tuple[dict, Arrays]:
     """Run a simulation request: the JSON result (:class:`SimulationRunResult`) and the time series.
 
@@ -474,6 +477,7 @@ def run_simulation(request: SimulationRequest, progress: Progress = _no_progress
     return run_simulation_with_series(request, progress)[0]
 
 
+@single_threaded_blas
 def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress = _no_progress) -> tuple[dict, Arrays]:
     """Run a hammer test request: the JSON result (:class:`ImpactTestResult`) and the full series and FRFs."""
     t0 = time.perf_counter()
@@ -537,6 +541,7 @@ def run_impact_test(request: ImpactTestRequest, progress: Progress = _no_progres
     return run_impact_test_with_series(request, progress)[0]
 
 
+@single_threaded_blas
 def run_signal_analysis_with_series(
     request: SignalAnalysisRequest, progress: Progress = _no_progress
 ) -> tuple[dict, Arrays]:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .contact import ContactParameters
 from .dynamics import ContactState, CoupledSystem, StabilityReport, static_equilibrium, zhai_integrate
 from .irregularity import TrackIrregularity, fade_in_window, profile_irregularity
@@ -167,6 +168,7 @@ def car_placement(
     return Placement(x_rear, x_front, x_front_end, float(duration), int(observe_slab))
 
 
+@single_threaded_blas
 def simulate(
     vehicle: Vehicle,
     track: FloatingSlabTrack | TrackModel,

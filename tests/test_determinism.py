@@ -1,0 +1,63 @@
+"""The same request gives bit-identical numbers whatever the process's BLAS thread settings.
+
+A notebook runs with OpenBLAS's default thread count, a worker and the CLI with one thread; before the
+solver pinned its BLAS calls to one thread (solver/_blas.py) the same simulation differed by ~1e-8
+relative between them.  Each run here is a fresh interpreter with its own thread settings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+REQUEST = {
+    "speed": 22.22,
+    "track": {"n_slabs": 3, "slab_cutoff_hz": 300},
+    "duration": 0.05,
+    "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 3},
+    "observe": {"slab": 2, "points": [[4.53, 0.825]]},
+}
+
+
+def _run(kind: str, payload: dict, tmp: Path, threads: str, tag: str) -> tuple[dict, dict[str, np.ndarray]]:
+    path, series = tmp / f"{tag}.json", tmp / f"{tag}.npz"
+    path.write_text(json.dumps(payload))
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    env.update({"OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads})
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", kind, "--series", str(series), str(path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+        env=env,
+    )
+    with np.load(series) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    result = json.loads(out.stdout)
+    result.pop("timing", None)
+    return result, arrays
+
+
+@pytest.mark.parametrize(
+    ("kind", "payload"),
+    [("simulate", REQUEST), ("impact", {"track": {"n_slabs": 1}, "duration": 0.2, "mounted": False})],
+)
+def test_one_and_two_blas_threads_give_identical_results(kind, payload, tmp_path):
+    one, arrays_one = _run(kind, payload, tmp_path, "1", "one")
+    two, arrays_two = _run(kind, payload, tmp_path, "2", "two")
+    assert arrays_one.keys() == arrays_two.keys() and arrays_one
+    for name in arrays_one:
+        # exact equality: any thread-dependent reduction would show here at ~1e-8
+        assert np.array_equal(arrays_one[name], arrays_two[name], equal_nan=True), name
+    for key in ("signals", "model"):
+        assert json.dumps(one[key], sort_keys=True) == json.dumps(two[key], sort_keys=True), key
