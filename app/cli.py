@@ -47,6 +47,8 @@ def _run_scenario(kind: str, path: str, series: str | None = None) -> int:
         print(f"cvfst: invalid request:\n{format_validation_error(exc)}", file=sys.stderr)
         return 2
     result, arrays = run_with_series(kind, request)
+    for warning in result.get("warnings", []):
+        print(f"cvfst: warning: {warning['msg']}", file=sys.stderr)
     if series is not None:
         import numpy as np
 

@@ -29,6 +29,7 @@ from ._blas import single_threaded_blas
 from .impact import HalfSine, SampledForce, hammer_test
 from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
+from .plausible import input_warnings
 from .postprocess import compare_runs, signal_summary, vlz_from_levels, wk_weighted_rms
 from .schemas import (
     ImpactTestRequest,
@@ -593,8 +594,16 @@ class Scenario:
 
     def run_with_series(self, request: Any, progress: Progress = _no_progress) -> tuple[dict[str, Any], Arrays]:
         if self.series_runner is not None:
-            return self.series_runner(request, progress)
-        return self.runner(request, progress), {}
+            result, arrays = self.series_runner(request, progress)
+        else:
+            result, arrays = self.runner(request, progress), {}
+        return _with_warnings(result, request), arrays
+
+
+def _with_warnings(result: dict[str, Any], request: BaseModel) -> dict[str, Any]:
+    """The result with the request's accepted-but-unusual inputs listed (``warnings``)."""
+    result["warnings"] = input_warnings(request)
+    return result
 
 
 SCENARIOS: dict[str, Scenario] = {
@@ -626,7 +635,7 @@ def run(kind: str, request: dict[str, Any] | BaseModel, progress: Progress = _no
     """Validate ``request`` for scenario ``kind`` and run it; returns the JSON-ready result."""
     scenario = _scenario(kind)
     model = request if isinstance(request, BaseModel) else scenario.request_model.model_validate(request)
-    return scenario.runner(model, progress)
+    return _with_warnings(scenario.runner(model, progress), model)
 
 
 def run_with_series(

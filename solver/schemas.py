@@ -28,6 +28,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from . import plausible as P
 from .beams import count_roots_below_cutoff, timoshenko_parameters
 from .impact import SampledForce
 from .irregularity import DEFAULT_SEED, profile_irregularity
@@ -71,16 +72,16 @@ class _Strict(BaseModel):
 class SlabModel(_Strict):
     """A rectangular floating slab with free edges (x along the track, 0 ≤ x ≤ length; 0 ≤ y ≤ width)."""
 
-    length: Positive = Field(9.06, description="Slab length L along the track, m (L ≥ W)")
-    width: Positive = Field(3.15, description="Slab width W across the track, m")
-    thickness: Positive = Field(0.5, description="Slab thickness h, m")
-    youngs_modulus: Positive = Field(3.6e10, description="Young's modulus E, Pa")
+    length: Annotated[Positive, P.SLAB_LENGTH] = Field(9.06, description="Slab length L along the track, m (L ≥ W)")
+    width: Annotated[Positive, P.SLAB_WIDTH] = Field(3.15, description="Slab width W across the track, m")
+    thickness: Annotated[Positive, P.SLAB_THICKNESS] = Field(0.5, description="Slab thickness h, m")
+    youngs_modulus: Annotated[Positive, P.SLAB_MODULUS] = Field(3.6e10, description="Young's modulus E, Pa")
     poisson_ratio: float = Field(0.2, gt=-1.0, lt=0.5, description="Poisson's ratio ν, dimensionless, −1 < ν < 0.5")
-    density: Positive = Field(2500.0, description="Density ρ, kg/m³")
+    density: Annotated[Positive, P.SLAB_DENSITY] = Field(2500.0, description="Density ρ, kg/m³")
     shear_factor: float = Field(
         5.0 / 6.0, gt=0.0, le=1.0, description="Mindlin shear correction factor κ, dimensionless, 0 < κ ≤ 1"
     )
-    damping_ratio: float = Field(
+    damping_ratio: Annotated[float, P.DAMPING_RATIO] = Field(
         0.05, ge=0.0, lt=1.0, description="Modal damping ratio ζ of the slab modes, dimensionless"
     )
 
@@ -100,8 +101,12 @@ class SlabModel(_Strict):
 class SpringsModel(_Strict):
     """Discrete steel springs (vertical spring-dampers to a rigid base) under the slab."""
 
-    stiffness: Positive = Field(6.9e6, description="Vertical stiffness k_ss of one spring, N/m")
-    damping: float = Field(7.5e4, ge=0.0, description="Viscous damping c_ss of one spring, N·s/m")
+    stiffness: Annotated[Positive, P.SPRING_STIFFNESS] = Field(
+        6.9e6, description="Vertical stiffness k_ss of one spring, N/m"
+    )
+    damping: Annotated[float, P.SPRING_DAMPING] = Field(
+        7.5e4, ge=0.0, description="Viscous damping c_ss of one spring, N·s/m"
+    )
     positions: list[tuple[float, float]] = Field(
         ...,
         min_length=1,
@@ -232,6 +237,14 @@ class ModalAnalysisRequest(_Strict):
 # Results
 
 
+class InputWarning(BaseModel):
+    """An input outside its usual engineering range (it ran): where, the value, and why it is unusual."""
+
+    loc: list[str | int] = Field(..., description="Path of the field in the request")
+    value: float = Field(..., description="The value given, SI units")
+    msg: str = Field(..., description="What is unusual and the likely unit mistake, if any")
+
+
 class ModeInfo(BaseModel):
     order: int = Field(..., description="1-based position among the reported modes of its kind")
     frequency_hz: float = Field(..., description="Natural frequency, Hz")
@@ -302,6 +315,9 @@ class ModalAnalysisResult(BaseModel):
     springs: SpringSummary | None = None
     units: dict[str, str]
     solver_version: str
+    warnings: list[InputWarning] = Field(
+        default_factory=list, description="Accepted but unusual inputs (solver.plausible): they ran; check them"
+    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -361,17 +377,25 @@ def _preset_schema(preset: str):  # noqa: ANN202 - json_schema_extra callable
 class RailModel(_Strict):
     """A rail section (SI units); the defaults are the CHN60 rail (``defaults.json`` section ``rail``)."""
 
-    youngs_modulus: Positive = Field(_RAIL.youngs_modulus, description="Young's modulus E of the rail, Pa")
-    vertical_inertia: Positive = Field(_RAIL.vertical_inertia, description="I_y, bending in the vertical plane, m⁴")
-    lateral_inertia: Positive = Field(_RAIL.lateral_inertia, description="I_z, bending in the lateral plane, m⁴")
+    youngs_modulus: Annotated[Positive, P.RAIL_MODULUS] = Field(
+        _RAIL.youngs_modulus, description="Young's modulus E of the rail, Pa"
+    )
+    vertical_inertia: Annotated[Positive, P.RAIL_INERTIA] = Field(
+        _RAIL.vertical_inertia, description="I_y, bending in the vertical plane, m⁴"
+    )
+    lateral_inertia: Annotated[Positive, P.RAIL_INERTIA] = Field(
+        _RAIL.lateral_inertia, description="I_z, bending in the lateral plane, m⁴"
+    )
     torsional_stiffness: Positive = Field(_RAIL.torsional_stiffness, description="G K, N·m²/rad")
-    density: Positive = Field(_RAIL.density, description="ρ_r, kg/m³")
+    density: Annotated[Positive, P.RAIL_DENSITY] = Field(_RAIL.density, description="ρ_r, kg/m³")
     polar_inertia: Positive = Field(_RAIL.polar_inertia, description="I_0, m⁴")
-    mass_per_length: Positive = Field(_RAIL.mass_per_length, description="m_r, kg/m")
+    mass_per_length: Annotated[Positive, P.RAIL_MASS] = Field(_RAIL.mass_per_length, description="m_r, kg/m")
     centre_to_foot: Positive = Field(_RAIL.centre_to_foot, description="a_p, torsion centre to the pad, m")
     centre_to_head: Positive = Field(_RAIL.centre_to_head, description="h_r, torsion centre to the rail head, m")
     half_foot_width: Positive = Field(_RAIL.half_foot_width, description="b_p, lateral arm of the pad halves, m")
-    damping_ratio: float = Field(_RAIL.damping_ratio, ge=0, lt=1, description="Modal damping ratio of the rail modes")
+    damping_ratio: Annotated[float, P.DAMPING_RATIO] = Field(
+        _RAIL.damping_ratio, ge=0, lt=1, description="Modal damping ratio of the rail modes"
+    )
 
     def to_rail(self) -> RailParameters:
         return RailParameters(**self.model_dump())
@@ -380,10 +404,16 @@ class RailModel(_Strict):
 class FastenersModel(_Strict):
     """Rail pads (per fastener) and their layout on each slab: first at ``end_distance``, then every ``pitch``."""
 
-    vertical_stiffness: Positive = Field(_FASTENER.vertical_stiffness, description="k_p, N/m")
-    vertical_damping: NonNegative = Field(_FASTENER.vertical_damping, description="c_p, N·s/m")
-    lateral_stiffness: Positive = Field(_FASTENER.lateral_stiffness, description="k_pl, N/m")
-    lateral_damping: NonNegative = Field(_FASTENER.lateral_damping, description="c_pl, N·s/m")
+    vertical_stiffness: Annotated[Positive, P.PAD_STIFFNESS] = Field(
+        _FASTENER.vertical_stiffness, description="k_p, N/m"
+    )
+    vertical_damping: Annotated[NonNegative, P.PAD_DAMPING] = Field(
+        _FASTENER.vertical_damping, description="c_p, N·s/m"
+    )
+    lateral_stiffness: Annotated[Positive, P.PAD_STIFFNESS] = Field(
+        _FASTENER.lateral_stiffness, description="k_pl, N/m"
+    )
+    lateral_damping: Annotated[NonNegative, P.PAD_DAMPING] = Field(_FASTENER.lateral_damping, description="c_pl, N·s/m")
     end_distance: NonNegative = Field(_FASTENER.end_distance, description="Slab end to the first fastener, m")
     pitch: float = Field(_FASTENER.pitch, ge=0.1, le=10.0, description="Fastener spacing, m")
 
@@ -394,13 +424,19 @@ class FastenersModel(_Strict):
 class TrackSpringsModel(_Strict):
     """Steel-spring isolators (per spring) under each slab: a layout rule, or explicit ``positions``."""
 
-    vertical_stiffness: Positive = Field(_SPRING.vertical_stiffness, description="k_ss, N/m")
-    vertical_damping: NonNegative = Field(_SPRING.vertical_damping, description="c_ss, N·s/m")
-    horizontal_stiffness: Positive = Field(
+    vertical_stiffness: Annotated[Positive, P.SPRING_STIFFNESS] = Field(
+        _SPRING.vertical_stiffness, description="k_ss, N/m"
+    )
+    vertical_damping: Annotated[NonNegative, P.SPRING_DAMPING] = Field(
+        _SPRING.vertical_damping, description="c_ss, N·s/m"
+    )
+    horizontal_stiffness: Annotated[Positive, P.SPRING_STIFFNESS] = Field(
         _SPRING.horizontal_stiffness,
         description="Horizontal stiffness (x and y), holds the rigid lateral slab motion, N/m",
     )
-    horizontal_damping: NonNegative = Field(_SPRING.horizontal_damping, description="Horizontal damping, N·s/m")
+    horizontal_damping: Annotated[NonNegative, P.SPRING_DAMPING] = Field(
+        _SPRING.horizontal_damping, description="Horizontal damping, N·s/m"
+    )
     end_distance: NonNegative = Field(_SPRING.end_distance, description="Layout rule: slab end to the first row, m")
     pitch: float = Field(_SPRING.pitch, ge=0.1, le=20.0, description="Layout rule: spacing of the rows along x, m")
     lateral_offsets: list[float] = Field(
@@ -555,6 +591,11 @@ def _vehicle_description(name: str) -> str:
     return f"{_VEHICLE_DESCRIPTIONS[key]}{direction}, {_vehicle_unit(name)}"
 
 
+def _vehicle_type(name: str) -> Any:
+    check = P.vehicle_range(name, getattr(_VEHICLE, name), _vehicle_unit(name))
+    return float if check is None else Annotated[float, check]
+
+
 class _VehicleBase(_Strict):
     @model_validator(mode="after")
     def _valid(self) -> _VehicleBase:
@@ -576,7 +617,10 @@ VehicleModel = create_model(
     __doc__="The 35-DOF car's parameters (keys of solver.vehicle.VehicleParameters); missing keys take the "
     "'metro-b' preset's values.",
     **{
-        name: (float, Field(getattr(_VEHICLE, name), allow_inf_nan=False, description=_vehicle_description(name)))
+        name: (
+            _vehicle_type(name),
+            Field(getattr(_VEHICLE, name), allow_inf_nan=False, description=_vehicle_description(name)),
+        )
         for name in VehicleParameters.field_names()
     },
 )
@@ -726,7 +770,7 @@ class SimulationRequest(_Strict):
         description="'metro-b' or the car's parameters (missing ones default to metro-b)",
         json_schema_extra=_preset_schema("metro-b"),
     )
-    speed: float = Field(..., gt=0, le=150, description="Running speed, m/s (22.22 m/s = 80 km/h)")
+    speed: Annotated[float, P.SPEED] = Field(..., gt=0, le=150, description="Running speed, m/s (22.22 m/s = 80 km/h)")
     track: TrackSpec = Field(default_factory=TrackSpec)
     theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
     theories: list[Literal["mindlin", "kirchhoff"]] | None = Field(
@@ -830,8 +874,8 @@ class HalfSinePulse(_Strict):
     """``F(t) = peak · sin(π t / duration)`` for ``0 ≤ t ≤ duration``."""
 
     type: Literal["half_sine"] = "half_sine"
-    peak: float = Field(5.0e3, gt=0, le=1e8, description="Peak force, N")
-    duration: float = Field(2.0e-3, gt=0, le=1.0, description="Pulse length, s")
+    peak: Annotated[float, P.HAMMER_PEAK] = Field(5.0e3, gt=0, le=1e8, description="Peak force, N")
+    duration: Annotated[float, P.HAMMER_DURATION] = Field(2.0e-3, gt=0, le=1.0, description="Pulse length, s")
 
 
 class SampledPulse(_Strict):
@@ -1059,6 +1103,9 @@ class SimulationRunResult(BaseModel):
     arrays: dict[str, list[int]] = Field(..., description="Every stored array and its shape")
     units: dict[str, str]
     solver_version: str
+    warnings: list[InputWarning] = Field(
+        default_factory=list, description="Accepted but unusual inputs (solver.plausible): they ran; check them"
+    )
 
 
 class FRFSummary(BaseModel):
@@ -1077,6 +1124,9 @@ class ImpactTestResult(BaseModel):
     arrays: dict[str, list[int]]
     units: dict[str, str]
     solver_version: str
+    warnings: list[InputWarning] = Field(
+        default_factory=list, description="Accepted but unusual inputs (solver.plausible): they ran; check them"
+    )
 
 
 # ------------------------------------------------------------------ a measured signal supplied by the user
@@ -1173,3 +1223,6 @@ class SignalAnalysisResult(BaseModel):
     arrays: dict[str, list[int]]
     units: dict[str, str]
     solver_version: str
+    warnings: list[InputWarning] = Field(
+        default_factory=list, description="Accepted but unusual inputs (solver.plausible): they ran; check them"
+    )

@@ -870,6 +870,7 @@ async function jobView(view, id, token) {
     const result = await api.get(`/v1/jobs/${enc}/result`);
     if (!alive(token)) return;
     box.innerHTML = "";
+    renderWarnings(box, result.warnings);
     if (job.kind === "modal_analysis") renderModal(box, job, result);
     else renderDynamic(box, job, result, token);
   };
@@ -892,6 +893,16 @@ async function jobView(view, id, token) {
   } else {
     await finish();
   }
+}
+
+// Inputs that ran but lie outside their usual engineering range (solver/plausible.py).
+function renderWarnings(box, warnings) {
+  if (!warnings || !warnings.length) return;
+  const div = document.createElement("div");
+  div.className = "banner warn";
+  div.id = "input-warnings";
+  div.innerHTML = `<strong>Unusual inputs</strong><ul>${warnings.map((w) => `<li>${esc(w.msg)}</li>`).join("")}</ul>`;
+  box.appendChild(div);
 }
 
 function renderJobHead(job) {
