@@ -130,6 +130,8 @@ def create_app() -> FastAPI:
             "configured, send `Authorization: Bearer <key>`; a key sees only its own jobs."
         ),
         lifespan=_lifespan,
+        docs_url=None,  # served offline by the dashboard router (/docs, /redoc)
+        redoc_url=None,
     )
     app.include_router(scenarios.build_router())
     app.include_router(jobs.router)

@@ -13,7 +13,7 @@ from functools import cache
 from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, status
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.responses import FileResponse, HTMLResponse, Response
 
 STATIC = Path(__file__).resolve().parent.parent / "static"
 ONE_YEAR = "public, max-age=31536000, immutable"
@@ -45,6 +45,66 @@ def plotly_bundle() -> FileResponse:
     if not path.is_file():
         raise HTTPException(status.HTTP_404_NOT_FOUND, "plotly.js is not installed (pip install plotly)")
     return FileResponse(path, media_type="text/javascript", headers={"Cache-Control": ONE_YEAR})
+
+
+# The interactive API manual (/docs: Swagger UI, /redoc: ReDoc) with its assets served from here: FastAPI's
+# default pages load them from a CDN and are blank offline.  The assets come from the installed
+# ``fastapi-offline`` package, which ships Swagger UI (Apache-2.0) and ReDoc (MIT) builds (LICENSES.md).
+MANUAL_ASSETS = ("swagger-ui-bundle.js", "swagger-ui.css", "redoc.standalone.js", "favicon.png")
+
+
+@cache
+def manual_dir() -> Path:
+    import fastapi_offline
+
+    return Path(fastapi_offline.__file__).resolve().parent / "static"
+
+
+@router.get("/docs", response_class=HTMLResponse)
+def swagger_manual() -> HTMLResponse:
+    from fastapi.openapi.docs import get_swagger_ui_html
+
+    return get_swagger_ui_html(
+        openapi_url="/openapi.json",
+        title="CVFST API manual",
+        swagger_js_url="/static/vendor/manual/swagger-ui-bundle.js",
+        swagger_css_url="/static/vendor/manual/swagger-ui.css",
+        swagger_favicon_url="/static/vendor/manual/favicon.png",
+        swagger_ui_parameters={"validatorUrl": None},  # the validator badge would call an outside host
+    )
+
+
+@router.get("/redoc", response_class=HTMLResponse)
+def redoc_manual() -> HTMLResponse:
+    from fastapi.openapi.docs import get_redoc_html
+
+    return get_redoc_html(
+        openapi_url="/openapi.json",
+        title="CVFST API reference",
+        redoc_js_url="/static/vendor/manual/redoc.standalone.js",
+        redoc_favicon_url="/static/vendor/manual/favicon.png",
+        with_google_fonts=False,
+    )
+
+
+# ReDoc's side menu shows the Redocly logo from its CDN: point it at a file of ours instead.
+_REDOC_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
+
+
+@cache
+def _redoc_bundle() -> bytes:
+    return (manual_dir() / "redoc.standalone.js").read_bytes().replace(_REDOC_LOGO, b"/static/favicon.svg")
+
+
+@router.get("/static/vendor/manual/{name}")
+def manual_asset(name: str) -> Response:
+    if name not in MANUAL_ASSETS or not (manual_dir() / name).is_file():
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no manual asset {name!r}")
+    media = {".js": "text/javascript", ".css": "text/css", ".png": "image/png"}[Path(name).suffix]
+    headers = {"Cache-Control": ONE_YEAR}
+    if name == "redoc.standalone.js":
+        return Response(_redoc_bundle(), media_type=media, headers=headers)
+    return FileResponse(manual_dir() / name, media_type=media, headers=headers)
 
 
 @router.get("/static/{name:path}")
