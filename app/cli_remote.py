@@ -243,7 +243,7 @@ def run_remote(args: argparse.Namespace) -> int:
         return _fail(f"{exc}; it keeps running (cvfst status {exc.job.id})", EXIT_FAILED)
     except ApiError as exc:
         if exc.status_code == 422:
-            return _fail(f"invalid request ({exc.method} {exc.url}):\n{exc.detail_text(body=False)}", EXIT_INVALID)
+            return _fail(f"invalid request ({exc.method} {exc.url}):\n{exc.detail_text()}", EXIT_INVALID)
         return _fail(str(exc), EXIT_FAILED)
     except ConnectionFailed as exc:
         return _fail(str(exc), EXIT_UNREACHABLE)

@@ -72,9 +72,28 @@ async def _no_receive() -> Message:
     return {"type": "http.disconnect"}
 
 
+def _error_entry(request: Request, exc: RequestValidationError, e: dict[str, Any]) -> dict[str, Any]:
+    """One ``{loc, msg, type}`` entry, saying what to do where pydantic's words do not."""
+    loc, msg, kind = list(e.get("loc", ())), e.get("msg", ""), e.get("type", "")
+    if kind == "json_invalid" and len(loc) == 2 and isinstance(loc[1], int) and isinstance(exc.body, str | bytes):
+        doc = exc.body.decode("utf-8", "replace") if isinstance(exc.body, bytes) else exc.body
+        pos = loc[1]
+        line, column = doc.count("\n", 0, pos) + 1, pos - doc.rfind("\n", 0, pos)
+        reason = (e.get("ctx") or {}).get("error") or "invalid JSON"
+        return {"loc": ["body"], "msg": f"invalid JSON at line {line}, column {column}: {reason}", "type": kind}
+    if loc == ["body"] and kind in ("dict_type", "missing"):
+        ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
+        if ctype != "application/json":
+            got = f"Content-Type {ctype!r}" if ctype else "no Content-Type"
+            return {"loc": loc, "msg": f"the body must be a JSON object sent with `Content-Type: application/json` "
+                    f"(got {got})", "type": "content_type"}  # fmt: skip
+        return {"loc": loc, "msg": "the body must be a JSON object ({...})", "type": kind}
+    return {"loc": loc, "msg": msg, "type": kind}
+
+
 async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
     # The default handler echoes the offending input, which may be NaN (not JSON) or megabytes.
-    detail = [{"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")} for e in exc.errors()]
+    detail = [_error_entry(request, exc, e) for e in exc.errors()]
     return JSONResponse({"detail": jsonable_encoder(detail)}, status_code=422)
 
 

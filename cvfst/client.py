@@ -128,16 +128,12 @@ class ApiError(CvfstError):
             out.append(".".join(loc) or "(request)")
         return out
 
-    def detail_text(self, body: bool = True) -> str:
-        """The detail as people read it: one ``loc: msg`` line per field error (``body=False`` drops the
-        leading ``body.`` of the location, as ``cvfst modal`` prints a local validation error)."""
+    def detail_text(self) -> str:
+        """The detail as people read it: one ``field: msg`` line per field error, the field spelt as in
+        :attr:`fields` (``slab.thickness``, without the HTTP layer's ``body.``), as ``cvfst modal`` prints a
+        local validation error."""
         if self.errors:
-            locs = (
-                [".".join(str(p) for p in e.get("loc", ())) or "(request)" for e in self.errors]
-                if body
-                else self.fields
-            )
-            return "\n".join(f"{loc}: {e.get('msg', '')}" for loc, e in zip(locs, self.errors, strict=True))
+            return "\n".join(f"{loc}: {e.get('msg', '')}" for loc, e in zip(self.fields, self.errors, strict=True))
         if self.detail is None:
             return ""
         return self.detail if isinstance(self.detail, str) else str(self.detail)

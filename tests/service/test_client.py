@@ -120,8 +120,10 @@ def test_errors_carry_the_apis_detail(client: Client):
     err = info.value
     assert err.status_code == 422 and err.method == "POST" and err.url.endswith("/v1/modal-analyses")
     assert err.fields == ["slab.thickness", "slab.poisson_ratio"]
-    assert "body.slab.thickness: Input should be greater than 0" in str(err)
-    assert err.detail_text(body=False).splitlines()[0] == "slab.thickness: Input should be greater than 0"
+    # one spelling of the field everywhere: str(err), err.detail_text() and err.fields
+    assert "slab.thickness: Input should be greater than 0" in str(err) and "body." not in str(err)
+    assert err.detail_text().splitlines()[0] == "slab.thickness: Input should be greater than 0"
+    assert err.fields[0] == "slab.thickness"
     with pytest.raises(ValidationFailed, match="estimated run time"):
         client.simulation(TOO_LONG, wait=False)
     missing = str(uuid.uuid4())
