@@ -77,6 +77,7 @@ def add_remote_parsers(sub: Any) -> None:
     p.add_argument("--status", choices=("queued", "running", "succeeded", "failed", "cancelled"))
     p.add_argument("--kind", help="only this scenario kind")
     p.add_argument("--limit", type=int, default=20, help="how many (default 20)")
+    p.add_argument("--json", action="store_true", help="the jobs as JSON (for scripts) instead of a table")
 
 
 class _ProgressBar:
@@ -221,9 +222,41 @@ def _cancel(client: Any, args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _design_text(design: dict[str, Any] | None) -> str:
+    """A job's design summary on one line: ``slab 9.06x3.15x0.5 m, 22.22 m/s``."""
+    if not design:
+        return ""
+    slab = design.get("slab") or (design.get("track") or {}).get("slab") or {}
+    parts = []
+    if slab:
+        parts.append("slab " + "x".join(f"{slab[k]:g}" for k in ("length", "width", "thickness") if k in slab) + " m")
+    if design.get("speed") is not None:
+        parts.append(f"{design['speed']:g} m/s")
+    if design.get("theories"):
+        parts.append("+".join(design["theories"]))
+    return ", ".join(parts)
+
+
+def jobs_table(jobs: list[Any]) -> str:
+    """The job list as a fixed-width table (newest first), one job per line."""
+    header = ("ID", "KIND", "STATUS", "PROGRESS", "CREATED (UTC)", "TOOK", "DESIGN")
+    rows = [header]
+    for j in jobs:
+        took = f"{j.duration_seconds:.1f} s" if j.duration_seconds is not None else ""
+        rows.append((j.id, j.kind, j.status, f"{100 * j.progress.fraction:.0f} %",
+                     j.created_at.strftime("%Y-%m-%d %H:%M:%S"), took, _design_text(j.design)))  # fmt: skip
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header) - 1)]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(r[:-1], widths, strict=True)) + "  " + r[-1] for r in rows
+    )
+
+
 def _jobs(client: Any, args: argparse.Namespace) -> int:
     jobs = client.jobs(status=args.status, kind=args.kind, limit=args.limit)
-    _print_json([j.model_dump(mode="json", exclude={"result"}) for j in jobs])
+    if args.json:
+        _print_json([j.model_dump(mode="json", exclude={"result"}) for j in jobs])
+    else:
+        print(jobs_table(jobs) if jobs else "no jobs")
     return EXIT_OK
 
 

@@ -52,7 +52,11 @@ def test_other_unit_mistakes_are_named():
     sim = {"speed": 22.22}
     cases = [
         ({"track": {"springs": {"vertical_stiffness": 6.9}}}, ("track", "springs", "vertical_stiffness"), "(6.9 MN/m)"),
-        ({"track": {"fasteners": {"vertical_stiffness": 40}}}, ("track", "fasteners", "vertical_stiffness"), "(40 MN/m)"),
+        (
+            {"track": {"fasteners": {"vertical_stiffness": 40}}},
+            ("track", "fasteners", "vertical_stiffness"),
+            "(40 MN/m)",
+        ),
         ({"track": {"rail": {"vertical_inertia": 3217}}}, ("track", "rail", "vertical_inertia"), "(3217 cm⁴)"),
         ({"vehicle": {"Mc": 43.08}}, ("vehicle", "Mc"), "(43.08 t)"),
     ]

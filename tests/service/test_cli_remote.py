@@ -87,8 +87,13 @@ def test_status_result_signal_csv_cancel_of_a_simulation(server: Server, tmp_pat
     assert out.returncode == 0 and json.loads(out.stdout)["downsampled"] is True
     out = cvfst(server, "cancel", job_id)  # it has finished: the API refuses
     assert out.returncode == 1 and "already succeeded" in out.stderr
-    out = cvfst(server, "jobs", "--kind", "simulation", "--limit", "5")
-    assert out.returncode == 0 and job_id in {j["id"] for j in json.loads(out.stdout)}
+    out = cvfst(server, "jobs", "--kind", "simulation", "--limit", "5", "--json")
+    listed = json.loads(out.stdout)
+    assert out.returncode == 0 and job_id in {j["id"] for j in listed}
+    table = cvfst(server, "jobs", "--kind", "simulation", "--limit", "5").stdout.splitlines()
+    assert table[0].split()[:4] == ["ID", "KIND", "STATUS", "PROGRESS"] and len(table) == len(listed) + 1
+    row = next(line for line in table if line.startswith(job_id))
+    assert " simulation " in row and " succeeded " in row and "100 %" in row
 
 
 def test_cancel_a_running_simulation_and_wait_reports_it(server: Server, tmp_path: Path):  # noqa: F811
