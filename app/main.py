@@ -18,7 +18,7 @@ from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .kinds import public_scenarios
-from .routers import dashboard, jobs, ops, presets, results, scenarios, studies
+from .routers import dashboard, jobs, ops, presets, report, results, scenarios, studies
 from .schemas import StudyRequest
 from .settings import get_settings
 
@@ -156,6 +156,7 @@ def create_app() -> FastAPI:
     app.include_router(jobs.router)
     app.include_router(studies.router)
     app.include_router(results.router)
+    app.include_router(report.router)
     app.include_router(presets.router)
     app.include_router(ops.router)
     app.include_router(dashboard.router)

@@ -53,10 +53,11 @@ function seconds(s) {
 
 function when(iso) {
   if (!iso) return "—";
+  // Always the date too (a list kept open overnight must not make yesterday's jobs look like today's),
+  // in the unambiguous ISO order, local time.
   const d = new Date(iso);
-  const today = new Date().toDateString() === d.toDateString();
-  const t = d.toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", second: "2-digit" });
-  return today ? t : `${d.toLocaleDateString()} ${t}`;
+  const p = (n) => String(n).padStart(2, "0");
+  return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
 }
 
 function elapsed(job) {
@@ -871,6 +872,8 @@ async function jobView(view, id, token) {
     if (!alive(token)) return;
     box.innerHTML = "";
     renderWarnings(box, result.warnings);
+    await renderSummaryCard(box, enc);
+    if (!alive(token)) return;
     if (job.kind === "modal_analysis") renderModal(box, job, result);
     else renderDynamic(box, job, result, token);
   };
@@ -905,12 +908,39 @@ function renderWarnings(box, warnings) {
   box.appendChild(div);
 }
 
+// The summary card (GET /v1/jobs/{id}/summary, solver/card.py): key numbers with pass/marginal/fail against
+// the cited limits, the same card the printable report shows.
+async function renderSummaryCard(box, enc) {
+  let card;
+  try {
+    card = await api.get(`/v1/jobs/${enc}/summary`);
+  } catch {
+    return;
+  }
+  if (!card.items.length) return;
+  const rows = card.items.map((it) => {
+    const at = it.band_hz != null ? ` at ${num(it.band_hz)} Hz` : it.frequency_hz != null ? ` at ${num(it.frequency_hz)} Hz` : "";
+    const lim = it.limit ? `≤ ${it.limit.safe} safe, ≤ ${it.limit.permissible} permissible (${esc(it.limit.source)})` : "";
+    return `<tr class="${it.verdict ? "verdict-" + it.verdict : ""}" data-key="${esc(it.key)}"><td>${esc(it.label)}</td>
+      <td class="num" data-value="${it.value == null ? "" : it.value}">${it.value == null ? "—" : num(it.value)}${at}</td>
+      <td>${esc(it.unit)}</td><td>${lim}</td><td>${it.verdict ? esc(it.verdict) : ""}</td></tr>`;
+  });
+  const section = document.createElement("section");
+  section.className = "card";
+  section.id = "summary-card";
+  section.innerHTML = `<div class="card-head"><h2>Summary</h2></div><div class="table-wrap"><table class="grid summary">
+    <thead><tr><th>quantity</th><th class="num">value</th><th>unit</th><th>limit</th><th>verdict</th></tr></thead>
+    <tbody>${rows.join("")}</tbody></table></div>`;
+  box.appendChild(section);
+}
+
 function renderJobHead(job) {
   const kind = KINDS[job.kind] ? KINDS[job.kind].label : job.kind;
   const enc = encodeURIComponent(job.id);
   const body = job.design || job.input || api.rememberedRequest(job.id);
   const html = `<div class="card-head"><h2>${esc(kind)} <span class="mono muted">${esc(job.id)}</span></h2>
       <div class="head-actions">${TERMINAL.has(job.status) ? "" : `<button class="btn small danger" id="job-cancel">Cancel</button>`}
+        ${job.status === "succeeded" ? `<a class="dl" id="job-report" href="/v1/jobs/${enc}/report" target="_blank" rel="noopener" data-download="1">Report</a>` : ""}
         ${job.status === "succeeded" ? downloadLink(`/v1/jobs/${enc}/result`, "Result JSON") : ""}</div></div>
     <div class="kv-row"><div>${statusBadge(job.status)}</div><div class="grow">${progressBar(job.progress.fraction, job.status, job.progress.message)}</div></div>
     ${job.error ? `<p class="error">${esc(job.error)}</p>` : ""}

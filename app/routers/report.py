@@ -1,0 +1,81 @@
+"""``/v1/jobs/{id}/summary`` (the summary card as JSON) and ``/v1/jobs/{id}/report`` (a printable HTML report).
+
+Same ownership rule as every job route (``VisibleJobDep``): another key's job is a 404.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, status
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import HTMLResponse
+from pydantic import BaseModel, Field
+
+from solver.card import summary_card
+
+from ..deps import SessionDep, VisibleJobDep
+from ..schemas import ErrorOut
+from ..services import report as report_service
+from ..services.signals import NotFound, result_or_404
+
+router = APIRouter(prefix="/v1/jobs", tags=["results"], responses={401: {"model": ErrorOut}})
+
+
+class CardLimit(BaseModel):
+    safe: float = Field(..., description="Safe limit (pass at or below it)")
+    permissible: float = Field(..., description="Permissible limit (marginal between safe and permissible)")
+    source: str = Field(..., description="Standard the limits come from")
+
+
+class CardItem(BaseModel):
+    key: str = Field(..., description="Stable key, '<theory>.<quantity>' (as in study tables)")
+    label: str
+    value: float | None = Field(None, description="The value, in `unit` (null: not available)")
+    unit: str
+    limit: CardLimit | None = None
+    verdict: str | None = Field(None, description="'pass', 'marginal' or 'fail' against `limit`; null without one")
+    band_hz: float | None = Field(None, description="Nominal band of a peak one-third-octave level, Hz")
+    frequency_hz: float | None = Field(None, description="Frequency of a peak accelerance, Hz")
+
+
+class SummaryCard(BaseModel):
+    kind: str
+    items: list[CardItem]
+    limits: dict[str, CardLimit] = Field(default_factory=dict)
+
+
+def _card(session: Any, job: Any) -> dict[str, Any]:
+    return summary_card(job.kind, result_or_404(session, job))
+
+
+@router.get(
+    "/{job_id}/summary",
+    response_model=SummaryCard,
+    responses={404: {"model": ErrorOut, "description": "Unknown job or no result yet"}},
+    summary="The summary card of a result: key numbers, the usual limits and pass/marginal/fail",
+)
+async def read_summary(job: VisibleJobDep, session: SessionDep) -> Any:
+    try:
+        return await run_in_threadpool(_card, session, job)
+    except NotFound as exc:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(exc)) from None
+
+
+@router.get(
+    "/{job_id}/report",
+    response_class=HTMLResponse,
+    responses={
+        200: {"content": {"text/html": {}}, "description": "Self-contained HTML (inline SVG figures), print-friendly"},
+        404: {"model": ErrorOut, "description": "Unknown job or no result yet"},
+    },
+    summary="A printable report: design inputs, summary card, key figures, model and solver version",
+)
+async def read_report(job: VisibleJobDep, session: SessionDep) -> HTMLResponse:
+    try:
+        page = await run_in_threadpool(report_service.render_report, session, job)
+    except NotFound as exc:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(exc)) from None
+    name = re.sub(r"[^A-Za-z0-9._-]+", "_", f"cvfst-{job.kind}-{job.id}.html")
+    return HTMLResponse(page, headers={"Content-Disposition": f'inline; filename="{name}"'})

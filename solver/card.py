@@ -1,0 +1,100 @@
+"""The summary card of a result: the numbers an engineer reports, with the usual limits where there are any.
+
+Pure functions over a result's JSON (the same JSON the API serves), shared by the dashboard, the report
+and any script: ``summary_card(kind, result)``.  The key numbers come from :func:`solver.studies.summarize`
+(the study tables use the same ones), so a card and a study row never disagree.
+
+Running-safety limits (GB 5599-1985, *Railway vehicles - Specification for evaluation of the dynamic
+performance and accreditation test*, the criteria used with this model in the Chinese literature):
+
+* derailment quotient Q/P: safe ≤ 1.0, permissible ≤ 1.2;
+* wheel unloading ratio ΔP/P₀: safe ≤ 0.60, permissible ≤ 0.65.
+
+A card item's ``verdict`` is ``"pass"`` (within the safe limit), ``"marginal"`` (between the safe and the
+permissible limit) or ``"fail"`` (above the permissible limit); items without a limit have none.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .studies import _signal_max, _theory_signals, summarize
+
+__all__ = ["LIMITS", "summary_card"]
+
+GB5599 = "GB 5599-1985"
+LIMITS = {
+    "derailment_quotient": {"safe": 1.0, "permissible": 1.2, "source": GB5599},
+    "wheel_unloading_ratio": {"safe": 0.60, "permissible": 0.65, "source": GB5599},
+}
+
+
+def _verdict(value: float | None, limit: dict[str, Any] | None) -> str | None:
+    if value is None or limit is None:
+        return None
+    if value <= limit["safe"]:
+        return "pass"
+    return "marginal" if value <= limit["permissible"] else "fail"
+
+
+def _item(key: str, label: str, value: float | None, unit: str, limit: dict[str, Any] | None = None, **extra: Any):
+    return {"key": key, "label": label, "value": value, "unit": unit, "limit": limit,
+            "verdict": _verdict(value, limit), **extra}  # fmt: skip
+
+
+def _simulation(result: dict[str, Any], values: dict[str, Any]) -> list[dict[str, Any]]:
+    items = []
+    for theory, signals in _theory_signals(result).items():
+        t = f"{theory}."
+        peak_hz = values.get(t + "slab_level_peak_hz")
+        items += [
+            _item(t + "spring_force_max", f"max steel-spring force ({theory})",
+                  values.get(t + "spring_force_max"), "N"),
+            _item(t + "rail_displacement_max", f"max rail displacement ({theory})",
+                  _signal_max(signals, "rail_displacement", absolute=True), "m"),
+            _item(t + "slab_displacement_max", f"max slab displacement ({theory})",
+                  _signal_max(signals, "slab_displacement", absolute=True), "m"),
+            _item(t + "wheel_rail_force_max", f"max wheel-rail force ({theory})",
+                  values.get(t + "wheel_rail_force_max"), "N"),
+            _item(t + "slab_vlz_db", f"slab VLz ({theory})", values.get(t + "slab_vlz_db"), "dB"),
+            _item(t + "slab_level_peak_db", f"peak one-third-octave slab level ({theory})",
+                  values.get(t + "slab_level_peak_db"), "dB re 1e-6 m/s²", band_hz=peak_hz),
+            _item(t + "derailment_quotient_max", f"derailment quotient Q/P ({theory})",
+                  _signal_max(signals, "derailment_quotient", absolute=True), "-", LIMITS["derailment_quotient"]),
+            # ΔP/P₀ is positive when the wheel unloads: its maximum is the largest unloading.
+            _item(t + "wheel_unloading_ratio_max", f"wheel unloading ratio ΔP/P₀ ({theory})",
+                  _signal_max(signals, "wheel_unloading_ratio"), "-", LIMITS["wheel_unloading_ratio"]),
+        ]  # fmt: skip
+    return items
+
+
+def _modal(result: dict[str, Any], values: dict[str, Any]) -> list[dict[str, Any]]:
+    items = []
+    for theory in result.get("results") or {}:
+        items.append(
+            _item(f"{theory}.f1_hz", f"first flexural frequency ({theory})", values.get(f"{theory}.f1_hz"), "Hz")
+        )
+        if result.get("springs") is not None:
+            items.append(_item(f"{theory}.floating_slab_hz", f"floating-slab (heave) frequency ({theory})",
+                               values.get(f"{theory}.floating_slab_hz"), "Hz"))  # fmt: skip
+    if result.get("frequency_ratio"):
+        items.append(_item("k_f.1", "frequency ratio k_f(1) = f_M/f_K", values.get("k_f.1"), "-"))
+    return items
+
+
+def _impact(result: dict[str, Any], values: dict[str, Any]) -> list[dict[str, Any]]:
+    theory = (result.get("model") or {}).get("theory", "mindlin")
+    return [
+        _item(f"{theory}.frf_peak", f"largest accelerance ({theory})", values.get(f"{theory}.frf_peak"), "m/s²/N",
+              frequency_hz=values.get(f"{theory}.frf_peak_hz")),
+        _item(f"{theory}.acceleration_max", f"max |slab acceleration| ({theory})",
+              values.get(f"{theory}.acceleration_max"), "m/s²"),
+    ]  # fmt: skip
+
+
+def summary_card(kind: str, result: dict[str, Any]) -> dict[str, Any]:
+    """``{"kind", "items": [{key, label, value, unit, limit, verdict, ...}], "limits_source"}`` of a result."""
+    values = summarize(kind, result)["values"]
+    build = {"simulation": _simulation, "modal_analysis": _modal, "impact_test": _impact}.get(kind)
+    items = build(result, values) if build else []
+    return {"kind": kind, "items": items, "limits": LIMITS if kind == "simulation" else {}}

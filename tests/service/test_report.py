@@ -1,0 +1,114 @@
+"""``GET /v1/jobs/{id}/summary`` and ``/report``: the card's numbers are the stored signals' own extremes and
+its verdicts follow the cited limits; the report is one self-contained HTML page (inline SVG, no outside
+asset, no script) with the inputs, the card, the figures and the solver version; other keys get 404."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from html.parser import HTMLParser
+from typing import Any
+
+import numpy as np
+import pytest
+
+from solver.card import LIMITS, _verdict
+
+from .conftest import SHORT_SIMULATION, make_client, run_in_process
+
+MODAL = {"n_modes": 4, "theories": ["mindlin", "kirchhoff"], "mode_shape_grid": {"nx": 21, "ny": 9}}
+IMPACT = {"track": {"n_slabs": 1}, "duration": 0.2}
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
+    tmp = tmp_path_factory.mktemp("report")
+    with pytest.MonkeyPatch.context() as mp:
+        for k in ("CVFST_DATABASE_URL", "CVFST_BROKER_URL", "CVFST_MAX_JOB_SECONDS"):
+            mp.delenv(k, raising=False)
+        mp.setenv("CVFST_VAR_DIR", str(tmp / "var"))
+        mp.setenv("CVFST_API_KEYS", "alpha,beta")
+        with make_client(mp) as client:
+            client.headers["Authorization"] = "Bearer alpha"
+            ids = {}
+            for name, path, body in (("sim", "/v1/simulations", SHORT_SIMULATION),
+                                     ("modal", "/v1/modal-analyses", MODAL),
+                                     ("impact", "/v1/impact-tests", IMPACT)):  # fmt: skip
+                ids[name] = client.post(path, json=body).json()["id"]
+                assert run_in_process(ids[name]) == "succeeded"
+            yield {"client": client, "ids": ids}
+
+
+def _array(client, job_id: str, name: str, shape: list[int]) -> np.ndarray:
+    data = client.get(f"/v1/jobs/{job_id}/arrays/{name}").json()
+    values = data["values"] if isinstance(data, dict) else data
+    return np.asarray(values, dtype=float).reshape(shape)
+
+
+def test_the_simulation_card_equals_the_stored_series(env):
+    client, job = env["client"], env["ids"]["sim"]
+    card = client.get(f"/v1/jobs/{job}/summary").json()
+    items = {i["key"]: i for i in card["items"]}
+    result = client.get(f"/v1/jobs/{job}/result").json()
+    sig = result["signals"]
+    # Independent of the card's code path: the extremes of the stored arrays themselves.
+    springs = _array(client, job, "spring_force", sig["spring_force"]["shape"])
+    assert items["mindlin.spring_force_max"]["value"] == pytest.approx(springs.max(), rel=1e-12)
+    q_over_p = _array(client, job, "derailment_quotient", sig["derailment_quotient"]["shape"])
+    assert items["mindlin.derailment_quotient_max"]["value"] == pytest.approx(np.abs(q_over_p).max(), rel=1e-12)
+    # ΔP/P0 by its definition, from the stored wheel forces and the static wheel load
+    forces = _array(client, job, "wheel_rail_vertical_force", sig["wheel_rail_vertical_force"]["shape"])
+    p0 = result["model"]["static_wheel_load"]
+    unloading = ((p0 - forces) / p0).max()
+    assert items["mindlin.wheel_unloading_ratio_max"]["value"] == pytest.approx(unloading, rel=1e-6)
+    slab = _array(client, job, "slab_displacement", sig["slab_displacement"]["shape"])
+    assert items["mindlin.slab_displacement_max"]["value"] == pytest.approx(np.abs(slab).max(), rel=1e-12)
+    assert items["mindlin.derailment_quotient_max"]["limit"]["source"] == "GB 5599-1985"
+    assert items["mindlin.slab_level_peak_db"]["band_hz"] in sig["slab_acceleration"]["third_octave"][
+        sig["slab_acceleration"]["channels"][0]]["nominal_hz"]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["derailment_quotient", "wheel_unloading_ratio"])
+def test_verdicts_switch_at_the_cited_limits(name):
+    limit = LIMITS[name]
+    safe, permissible = limit["safe"], limit["permissible"]
+    assert _verdict(safe, limit) == "pass" and _verdict(safe * 1.0001, limit) == "marginal"
+    assert _verdict(permissible, limit) == "marginal" and _verdict(permissible * 1.0001, limit) == "fail"
+    assert _verdict(None, limit) is None and _verdict(0.1, None) is None
+
+
+class _Assets(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.refs: list[str] = []
+        self.tags: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append(tag)
+        self.refs += [v for k, v in attrs if k in ("src", "href") and v and not v.startswith("#")]
+
+
+@pytest.mark.parametrize("name", ["sim", "modal", "impact"])
+def test_the_report_is_one_self_contained_page(env, name):
+    client, job = env["client"], env["ids"][name]
+    r = client.get(f"/v1/jobs/{job}/report")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    page = _Assets()
+    page.feed(r.text)
+    assert page.refs == [] and "script" not in page.tags and "link" not in page.tags
+    assert page.tags.count("svg") >= (2 if name != "modal" else 2)  # modal: one mode-shape figure per theory
+    text = r.text
+    assert job in text and re.search(r"CVFST solver \d+\.\d+", text)
+    job_input = client.get(f"/v1/jobs/{job}/input").json()
+    if name == "sim":
+        assert f"{job_input['speed']:.5g}" in text and "derailment quotient" in text
+    if name == "modal":
+        f1 = client.get(f"/v1/jobs/{job}/result").json()["results"]["mindlin"]["elastic_frequencies_hz"][0]
+        assert f"{f1:.4g}" in text
+
+
+def test_another_key_gets_404(env):
+    client, job = env["client"], env["ids"]["sim"]
+    other = {"Authorization": "Bearer beta"}
+    assert client.get(f"/v1/jobs/{job}/report", headers=other).status_code == 404
+    assert client.get(f"/v1/jobs/{job}/summary", headers=other).status_code == 404
