@@ -397,6 +397,17 @@ def _band_curves(done: list[tuple[Design, dict[str, Any]]]) -> list[dict[str, An
 
     slab = _band_series(done, ".slab_third_octave")
     force = _band_series(done, ".foundation_third_octave")
+    level = {"key": "level_db", "label": "level re 1e-6 m/s^2", "unit": "dB"}
+    out = [
+        *_curve("slab_third_octave", "One-third-octave slab acceleration level per design", _BAND_AXIS, level,
+                series(slab)),
+        *_curve("foundation_force_third_octave", "One-third-octave level of the force on the tunnel base per design",
+                _BAND_AXIS, {"key": "level_db", "label": "level re 1 N", "unit": "dB"}, series(force)),
+    ]  # fmt: skip
+    # An insertion loss compares track designs under the same excitation: only when every design varies the
+    # track alone (not the speed, car, irregularity, record or plate theory), against design 0.
+    if not all(_is_track_design(d.overrides) for d, _ in done):
+        return out
     ref = {t: b for d, t, b in force if d.index == 0}
     losses = []
     for d, t, band in force:
@@ -404,15 +415,16 @@ def _band_curves(done: list[tuple[Design, dict[str, Any]]]) -> list[dict[str, An
             il = band_level_difference(ref[t], band)
             losses.append({"name": f"{_design_name(d)} {t}", "x": il["nominal_hz"], "y": il["difference_db"]})
     reference = next((_design_name(d) for d, _, _ in force if d.index == 0), "design 0")
-    level = {"key": "level_db", "label": "level re 1e-6 m/s^2", "unit": "dB"}
-    return [
-        *_curve("slab_third_octave", "One-third-octave slab acceleration level per design", _BAND_AXIS, level,
-                series(slab)),
-        *_curve("foundation_force_third_octave", "One-third-octave level of the force on the tunnel base per design",
-                _BAND_AXIS, {"key": "level_db", "label": "level re 1 N", "unit": "dB"}, series(force)),
-        *_curve("insertion_loss", f"Insertion loss against {reference}: L_ref - L (transmitted force)", _BAND_AXIS,
-                {"key": "insertion_loss_db", "label": "insertion loss", "unit": "dB"}, losses),
-    ]  # fmt: skip
+    curve = _curve("insertion_loss", f"Insertion loss against {reference}: L_ref - L (transmitted force)", _BAND_AXIS,
+                   {"key": "insertion_loss_db", "label": "insertion loss", "unit": "dB"}, losses)  # fmt: skip
+    for c in curve:
+        c["reference"] = {"index": 0, "name": reference}
+    return out + curve
+
+
+def _is_track_design(overrides: dict[str, Any]) -> bool:
+    """Whether a design's overrides change the track only (``track.…``), so that its excitation is design 0's."""
+    return all(path == "track" or path.startswith("track.") for path in overrides)
 
 
 def curves(kind: str, designs: list[Design], tab: dict[str, Any] | None = None) -> list[dict[str, Any]]:

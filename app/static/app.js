@@ -773,6 +773,12 @@ async function studyView(view, id, token) {
   }
 }
 
+// A design's name: its label, else its overrides (e.g. "thickness=0.2, length=6.46"), else its index.
+function designName(label, overrides, index) {
+  return label || Object.entries(overrides || {})
+    .map(([k, v]) => `${k.split(".").pop()}=${typeof v === "number" ? num(v) : JSON.stringify(v)}`).join(", ") || `design ${index}`;
+}
+
 function renderStudy(s, id) {
   const csv = `/v1/studies/${encodeURIComponent(id)}/table?format=csv`;
   setHTML($("#study-head"), `<div class="card-head"><h2>${esc(s.name || "Study")} <span class="muted">· ${esc(KINDS[s.kind] ? KINDS[s.kind].label : s.kind)} · ${s.designs} designs</span></h2>
@@ -795,8 +801,7 @@ function renderStudy(s, id) {
   }
   // The result table; an unlabelled design is named by its overrides (e.g. "thickness=0.2, length=6.46").
   const overridesOf = Object.fromEntries((s.children || []).map((c) => [c.index, c.overrides || {}]));
-  const rowName = (r) => r.label || Object.entries(overridesOf[r.index] || {})
-    .map(([k, v]) => `${k.split(".").pop()}=${typeof v === "number" ? num(v) : JSON.stringify(v)}`).join(", ") || `design ${r.index}`;
+  const rowName = (r) => designName(r.label, overridesOf[r.index], r.index);
   const t = s.table || { columns: [], rows: [] };
   const cols = t.columns || [];
   const groups = [];
@@ -839,7 +844,7 @@ function renderStudy(s, id) {
           ? { legend: { orientation: "v", x: 1.02, xanchor: "left", y: 1, yanchor: "top", font: { size: 10 } } }
           : {};
       // Band levels and insertion losses are read against a logarithmic frequency axis.
-      const xaxis = P.axis(c.x.label, c.x.unit, c.x.unit === "Hz" ? { type: "log" } : undefined);
+      const xaxis = c.x.unit === "Hz" ? P.bandAxis(c.x.label, c.x.unit, c.series) : P.axis(c.x.label, c.x.unit);
       P.draw($(`#curve-${i}`), traces, P.layout(c.title, xaxis, P.axis(c.y.label, c.y.unit), legend));
     });
   }
@@ -847,7 +852,7 @@ function renderStudy(s, id) {
   const ch = s.children || [];
   setHTML($("#study-children"), `<div class="card-head"><h2>Jobs of the study</h2></div>
     <div class="table-wrap"><table class="grid"><thead><tr><th>#</th><th>Design</th><th>Overrides</th><th>Status</th><th class="w-progress">Progress</th><th>Job</th></tr></thead>
-    <tbody>${ch.map((c) => `<tr><td>${c.index}</td><td>${esc(c.label)}</td>
+    <tbody>${ch.map((c) => `<tr><td>${c.index}</td><td class="nowrap">${esc(designName(c.label, c.overrides, c.index))}</td>
       <td class="mono small">${esc(Object.entries(c.overrides || {}).map(([k, v]) => `${k} = ${JSON.stringify(v)}`).join(", "))}</td>
       <td>${statusBadge(c.status)}</td><td>${progressBar(c.progress ? c.progress.fraction : 0, c.status, c.error || (c.progress && c.progress.message))}</td>
       <td>${c.job_id ? `<a class="mono" href="#/jobs/${esc(c.job_id)}">${esc(c.job_id.slice(0, 8))}</a>` : "—"}</td></tr>`).join("")}</tbody></table></div>`);

@@ -20,6 +20,15 @@ export function axis(title, unit, extra) {
   };
 }
 
+// A logarithmic frequency axis ticked at the nominal one-third-octave bands the series use (50, 63, 80 …),
+// not at plotly's decades ("5 6 7 8 9 100 2 3").
+export function bandAxis(title, unit, series) {
+  const bands = [...new Set(series.flatMap((s) => s.x).filter((v) => v > 0))].sort((a, b) => a - b);
+  const step = Math.max(1, Math.ceil(bands.length / 16)); // at most ~16 labels
+  const shown = bands.filter((_, i) => i % step === 0);
+  return axis(title, unit, { type: "log", tickvals: shown, ticktext: shown.map((v) => `${v}`), tickangle: shown.length > 10 ? -45 : 0 });
+}
+
 export function layout(title, xaxis, yaxis, extra) {
   const axes = {};
   if (xaxis) axes.xaxis = xaxis; // 3-D charts have a scene instead
@@ -31,7 +40,8 @@ export function layout(title, xaxis, yaxis, extra) {
     font: { family: "Inter, Segoe UI, Helvetica, Arial, sans-serif", size: 12, color: "#1d2733" },
     paper_bgcolor: "#ffffff",
     plot_bgcolor: "#ffffff",
-    legend: { orientation: "h", x: 1, xanchor: "right", y: 1.02, yanchor: "bottom", font: { size: 11 } },
+    // Below the axes: above them a legend collides with the title and the toolbar.
+    legend: { orientation: "h", x: 0, xanchor: "left", y: -0.18, yanchor: "top", font: { size: 11 } },
     hovermode: "closest",
     ...(extra || {}),
   };
