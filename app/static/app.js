@@ -11,6 +11,8 @@ const KINDS = {
   simulation: { label: "Simulation", collection: "simulations" },
   impact_test: { label: "Impact test", collection: "impact-tests" },
 };
+// Kinds shown in lists and titles but not offered in the form (their input is a measured record).
+const KIND_LABELS = { ...Object.fromEntries(Object.entries(KINDS).map(([k, v]) => [k, v.label])), signal_analysis: "Signal analysis" };
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 const STUDY_TERMINAL = new Set(["succeeded", "partial", "failed", "cancelled"]);
 const THEORY_LABEL = { mindlin: "Mindlin (thick plate)", kirchhoff: "Kirchhoff (thin plate)" };
@@ -305,17 +307,17 @@ async function refreshJobs(token) {
 }
 
 function jobRow(job) {
-  const kind = KINDS[job.kind] ? KINDS[job.kind].label : job.kind;
+  const kind = KIND_LABELS[job.kind] || job.kind;
   const cancel = TERMINAL.has(job.status)
     ? ""
     : `<button class="btn small danger" data-cancel="${esc(job.id)}" title="Cancel this job">Cancel</button>`;
   const study = job.study_id ? ` <a class="tag" href="#/studies/${esc(job.study_id)}" title="Part of a study">study</a>` : "";
   return `<td><a class="job-link mono" href="#/jobs/${esc(job.id)}" title="${esc(job.id)}">${esc(job.id.slice(0, 8))}</a>${study}</td>
-    <td>${esc(kind)}</td><td>${designSummary(job)}</td>
+    <td class="nowrap">${esc(kind)}</td><td>${designSummary(job)}</td>
     <td class="status">${statusBadge(job.status)}</td>
     <td>${progressBar(job.progress.fraction, job.status, job.status === "failed" ? job.error : job.progress.message)}</td>
     <td class="nowrap">${when(job.created_at)}</td><td class="num">${elapsed(job)}</td>
-    <td class="num">${job.estimate_seconds != null ? "≈ " + seconds(job.estimate_seconds) : "—"}</td>
+    <td class="num nowrap">${job.estimate_seconds != null ? "≈ " + seconds(job.estimate_seconds) : "—"}</td>
     <td class="actions">${cancel}</td>`;
 }
 
@@ -413,8 +415,8 @@ function renderForm(card) {
       </div>
       <label class="row"><span class="lbl">Start from</span>
         <select id="f-preset" name="preset">
-          <option value="">Reference slab 9.06 × 3.15 × 0.50 m (defaults)</option>
-          ${designs.map((d) => `<option value="${esc(d.name)}">${esc(d.name)} · ${esc(d.series)}: ${num(d.length, 3)} × ${num(d.width, 3)} × ${num(d.thickness, 3)} m (η1 = ${num(d.eta1, 3)}, η2 = ${num(d.eta2, 3)})</option>`).join("")}
+          <option value="" title="the defaults of every field">Reference slab 9.06 × 3.15 × 0.5 m</option>
+          ${designs.map((d) => `<option value="${esc(d.name)}" title="${esc(d.series)} series: η1 = h/W = ${num(d.eta1, 3)}, η2 = L/W = ${num(d.eta2, 3)}">${esc(d.name)}: ${num(d.length, 4)} × ${num(d.width, 3)} × ${num(d.thickness, 3)} m</option>`).join("")}
         </select></label>
       <div id="form-fields"></div>
       <details class="raw" id="raw-details" ${f.raw ? "open" : ""}>
@@ -520,7 +522,13 @@ function fillFields(body, slabText) {
     if (x.key === "theories" && state.form.kind === "simulation" && !body.theories) v = [body.theory || "mindlin"];
     if (x.type === "checks") $$("input", el).forEach((c) => (c.checked = (v || []).includes(c.value)));
     else if (x.type === "bool") el.checked = !!v;
-    else el.value = v === null || v === undefined ? "" : String(v);
+    else {
+      // Shown to 10 significant digits (κ = 5/6 reads 0.8333333333, not 0.8333333333333334); an unedited
+      // field sends its exact value back (so the request, and its hash, are unchanged).
+      el.value = v === null || v === undefined ? "" : typeof v === "number" ? String(Number(v.toPrecision(10))) : String(v);
+      el.dataset.shown = el.value;
+      el.dataset.exact = v === null || v === undefined ? "" : String(v);
+    }
     if (slabText && x.group === "Slab" && slabText[x.key] !== undefined) el.value = slabText[x.key];
   });
   toggleGrid();
@@ -547,7 +555,7 @@ function bodyFromForm() {
     else if (x.type === "bool") v = el.checked;
     else if (x.type === "select") v = x.numeric ? Number(el.value) : el.value;
     else {
-      v = parseNumber(el.value, x.type === "int");
+      v = parseNumber(el.value === el.dataset.shown ? el.dataset.exact : el.value, x.type === "int");
       if (v === undefined && x.optional) v = null;
     }
     setPath(body, x.path, v);
@@ -686,7 +694,7 @@ async function refreshStudies(card, token, limit) {
   }
   const rows = page.items.map((s) => `<tr data-study-id="${esc(s.id)}">
       <td><a href="#/studies/${esc(s.id)}">${esc(s.name || s.id.slice(0, 8))}</a></td>
-      <td>${esc(KINDS[s.kind] ? KINDS[s.kind].label : s.kind)}</td><td class="num">${s.designs}</td>
+      <td>${esc(KIND_LABELS[s.kind] || s.kind)}</td><td class="num">${s.designs}</td>
       <td>${statusBadge(s.status)}</td><td>${progressBar(s.progress.fraction, s.status, s.progress.message)}</td>
       <td class="nowrap">${countsHtml(s.counts)}</td><td class="nowrap">${when(s.created_at)}</td>
       <td class="actions">${STUDY_TERMINAL.has(s.status) ? "" : `<button class="btn small danger" data-cancel-study="${esc(s.id)}">Cancel</button>`}</td></tr>`);
@@ -781,7 +789,7 @@ function designName(label, overrides, index) {
 
 function renderStudy(s, id) {
   const csv = `/v1/studies/${encodeURIComponent(id)}/table?format=csv`;
-  setHTML($("#study-head"), `<div class="card-head"><h2>${esc(s.name || "Study")} <span class="muted">· ${esc(KINDS[s.kind] ? KINDS[s.kind].label : s.kind)} · ${s.designs} designs</span></h2>
+  setHTML($("#study-head"), `<div class="card-head"><h2>${esc(s.name || "Study")} <span class="muted">· ${esc(KIND_LABELS[s.kind] || s.kind)} · ${s.designs} designs</span></h2>
       <div>${STUDY_TERMINAL.has(s.status) ? "" : `<button class="btn small danger" id="study-cancel">Cancel study</button>`}</div></div>
     <div class="kv-row"><div>${statusBadge(s.status)}</div><div class="grow">${progressBar(s.progress.fraction, s.status, s.progress.message)}</div>
       <div>${countsHtml(s.counts)}</div></div>
@@ -940,7 +948,7 @@ async function renderSummaryCard(box, enc) {
 }
 
 function renderJobHead(job) {
-  const kind = KINDS[job.kind] ? KINDS[job.kind].label : job.kind;
+  const kind = KIND_LABELS[job.kind] || job.kind;
   const enc = encodeURIComponent(job.id);
   const body = job.design || job.input || api.rememberedRequest(job.id);
   const html = `<div class="card-head"><h2>${esc(kind)} <span class="mono muted">${esc(job.id)}</span></h2>
@@ -975,6 +983,11 @@ function renderJobHead(job) {
 
 // ------------------------------------------------------------------------------------------------ modal result
 
+// A vertical mass fraction: round-off (1e-67 for an antisymmetric mode) reads 0.
+function massFraction(v) {
+  return v == null ? "—" : Math.abs(v) < 1e-9 ? "0" : num(v, 3);
+}
+
 function renderModal(box, job, result) {
   const theories = Object.keys(result.results);
   const enc = encodeURIComponent(job.id);
@@ -993,12 +1006,12 @@ function renderModal(box, job, result) {
       <div class="plot-grid"><div class="plot" id="plot-freq"></div><div class="plot" id="plot-ratio"></div></div>
       <details class="table-details" open><summary>Mode table</summary><div class="table-wrap"><table class="grid modes"><thead><tr><th class="num">N</th>
         ${theories.map((t) => `<th class="num">f ${esc(t)} [Hz]</th><th class="num">Ω ${esc(t)}</th><th>(m, n) ${esc(t)}</th>`).join("")}
-        ${result.frequency_ratio ? '<th class="num">k<sub>f</sub> = f<sub>M</sub>/f<sub>K</sub></th>' : ""}<th class="num">vertical mass fraction</th></tr></thead>
+        ${result.frequency_ratio ? '<th class="num">k<sub>f</sub> = f<sub>M</sub>/f<sub>K</sub></th>' : ""}<th class="num">vertical mass fraction (${esc(theories[0])})</th></tr></thead>
         <tbody>${Array.from({ length: n }, (_, i) => `<tr><td class="num">${i + 1}</td>${theories.map((t) => {
           const m = result.results[t].modes[i];
           return m ? `<td class="num">${num(m.frequency_hz, 5)}</td><td class="num">${num(m.omega)}</td><td>(${m.dominant_terms.join(", ")})</td>` : "<td></td><td></td><td></td>";
         }).join("")}${result.frequency_ratio ? `<td class="num">${num(result.frequency_ratio[i])}</td>` : ""}
-          <td class="num">${num(r0.modes[i] ? r0.modes[i].vertical_mass_fraction : null, 3)}</td></tr>`).join("")}</tbody></table></div></details>
+          <td class="num">${r0.modes[i] ? massFraction(r0.modes[i].vertical_mass_fraction) : ""}</td></tr>`).join("")}</tbody></table></div></details>
     </section>
     <section class="card" id="shapes-card"></section>`);
   const traces = theories.map((t) => ({
@@ -1122,8 +1135,8 @@ function renderDynamic(box, job, result, token) {
   const names = Object.keys(result.signals || {});
   box.insertAdjacentHTML("beforeend", `
     <section class="card"><div class="card-head"><h2>Run</h2></div>
-      <div class="two-col"><div><h3>Model</h3><dl class="kv">${kvTable(result.model)}</dl></div>
-      <div><h3>Timing</h3><dl class="kv">${kvTable(result.timing)}</dl>
+      <div class="two-col"><div>${result.model ? `<h3>Model</h3><dl class="kv">${kvTable(result.model)}</dl>` : ""}</div>
+      <div>${result.timing ? `<h3>Timing</h3><dl class="kv">${kvTable(result.timing)}</dl>` : ""}
       ${result.irregularity ? `<h3>Irregularity</h3><dl class="kv">${kvTable(result.irregularity)}</dl>` : ""}</div></div></section>
     <section class="card" id="signals-card"><div class="card-head"><h2>Signals</h2>
       <div class="filters">
@@ -1203,6 +1216,13 @@ function renderDynamic(box, job, result, token) {
   const drawThird = async () => {
     const name = $("#sig-name").value;
     const ch = $("#sig-channel").value;
+    if (result.signals[name].unit === "-") {
+      // Band levels of a dimensionless index (Q/P, ΔP/P₀) mean nothing: none drawn.
+      P.purge($("#plot-third"));
+      $("#plot-third").innerHTML = '<p class="muted" id="no-third">No one-third-octave levels for a dimensionless index.</p>';
+      return;
+    }
+    if ($("#no-third")) $("#plot-third").innerHTML = "";
     let level = "";
     const traces = shown().map((run) => {
       const b = run.signals[name].third_octave[ch];
@@ -1242,7 +1262,8 @@ function renderDynamic(box, job, result, token) {
       const tag = runs.length > 1 ? ` (${run.theory})` : "";
       links.push(downloadLink(`/v1/jobs/${enc}/signals/${name}?format=csv&channel=${ch}${th}`, `CSV channel${tag}`));
       links.push(downloadLink(`/v1/jobs/${enc}/signals/${name}?format=csv${th}`, `CSV all channels${tag}`));
-      ["time", "spectrum", "third_octave"].forEach((k) =>
+      const kinds = result.signals[$("#sig-name").value].unit === "-" ? ["time", "spectrum"] : ["time", "spectrum", "third_octave"];
+      kinds.forEach((k) =>
         links.push(downloadLink(`/v1/jobs/${enc}/plots/${name}.png?kind=${k}&channel=${ch}${th}`, `PNG ${k.replace("_", "-")}${tag}`)));
     });
     $("#sig-downloads").innerHTML = `<span class="muted">Downloads:</span> ${links.join(" ")}`;
