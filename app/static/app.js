@@ -1041,6 +1041,12 @@ function renderModal(box, job, result) {
       <span id="ms-png"></span></div></div>
     <div class="plot tall" id="plot-shape"></div>`;
   let view = "contour";
+  // The springs under the slab (from the job's request), drawn on the contour view.
+  let springXY = [];
+  api.get(`/v1/jobs/${encodeURIComponent(job.id)}/input`).then((req) => {
+    springXY = (req && req.springs && req.springs.positions) || [];
+    if (springXY.length && view === "contour") drawShape();
+  }).catch(() => {});
   const modeOptions = () => {
     const r = result.results[$("#ms-theory").value];
     const rigidNames = ["heave", "pitch", "roll"];
@@ -1069,9 +1075,15 @@ function renderModal(box, job, result) {
     const unit = result.units && result.units.mode_shape_w ? result.units.mode_shape_w : "";
     const cbar = { title: { text: `w [${unit}]`, side: "right" }, thickness: 14, exponentformat: "e" };
     if (view === "contour") {
-      P.draw($("#plot-shape"), [{ type: "contour", x: ms.x, y: ms.y, z, colorscale: "RdBu", zmin: -zmax, zmax,
+      const traces = [{ type: "contour", x: ms.x, y: ms.y, z, colorscale: "RdBu", zmin: -zmax, zmax,
         contours: { coloring: "heatmap", showlines: true }, line: { width: 0.5, color: "rgba(0,0,0,0.35)" }, colorbar: cbar,
-        hovertemplate: "x = %{x:.3f} m<br>y = %{y:.3f} m<br>w = %{z:.3e}<extra></extra>" }],
+        hovertemplate: "x = %{x:.3f} m<br>y = %{y:.3f} m<br>w = %{z:.3e}<extra></extra>" }];
+      if (springXY.length) {
+        traces.push({ type: "scatter", mode: "markers", name: "springs", x: springXY.map((p) => p[0]), y: springXY.map((p) => p[1]),
+          marker: { symbol: "circle-open", size: 9, color: "#111", line: { width: 1.5 } },
+          hovertemplate: "spring at (%{x:.3f}, %{y:.3f}) m<extra></extra>" });
+      }
+      P.draw($("#plot-shape"), traces,
         P.layout(title, P.axis("x (along the track)", "m", { constrain: "domain" }), P.axis("y (across)", "m", { scaleanchor: "x", scaleratio: 1, constrain: "domain" })));
     } else {
       P.draw($("#plot-shape"), [{ type: "surface", x: ms.x, y: ms.y, z, colorscale: "RdBu", cmin: -zmax, cmax: zmax, colorbar: cbar }],

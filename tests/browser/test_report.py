@@ -26,6 +26,9 @@ JOBS = {
                                                "mode_shape_grid": {"nx": 21, "ny": 9}}),
     "impact_test": ("/v1/impact-tests", {"track": {"n_slabs": 1}, "duration": 0.3}),
 }  # fmt: skip
+SPRINGS = [[x, y] for x in (0.63, 4.53, 8.43) for y in (0.495, 2.655)]
+ON_SPRINGS = {"n_modes": 4, "theories": ["mindlin"], "mode_shape_grid": {"nx": 21, "ny": 9},
+              "springs": {"stiffness": 6.9e6, "damping": 0.0, "positions": SPRINGS}}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +45,7 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, dict
         wait_for(lambda: httpx.get(f"{url}/health", timeout=2).json()["worker_seen"], 90, 0.3,
                  what=f"cvfst serve with a worker\n{proc.tail()}")  # fmt: skip
         ids = {kind: httpx.post(url + path, json=body, timeout=30).json()["id"] for kind, (path, body) in JOBS.items()}
+        ids["on_springs"] = httpx.post(f"{url}/v1/modal-analyses", json=ON_SPRINGS, timeout=30).json()["id"]
         for job_id in ids.values():
             wait_for(lambda j=job_id: httpx.get(f"{url}/v1/jobs/{j}", timeout=5).json()["status"] == "succeeded",
                      JOB_TIMEOUT_MS / 1000, 0.3, what=f"job {job_id}\n{proc.tail()}")  # fmt: skip
@@ -112,3 +116,18 @@ def test_the_report_renders_offline_and_prints_to_pdf(served, browser, kind, tmp
         subprocess.run(
             ["pdftoppm", "-png", "-r", "60", "-f", "1", "-l", "1", str(pdf), str(OUTPUT / pdf.stem)], check=True
         )
+
+
+def test_the_springs_are_drawn_on_the_mode_shapes(served, browser):
+    url, ids = served
+    page = browser.new_page(base_url=url, viewport={"width": 1400, "height": 1000})
+    try:
+        page.goto(f"/#/jobs/{ids['on_springs']}")
+        page.wait_for_function("() => { const el = document.querySelector('#plot-shape');"
+                               " return el && el.data && el.data.length === 2; }", timeout=30_000)  # fmt: skip
+        xy = page.evaluate("() => { const t = document.querySelector('#plot-shape').data[1]; return [t.x, t.y]; }")
+        assert sorted(zip(*xy, strict=True)) == sorted(map(tuple, SPRINGS))
+        OUTPUT.mkdir(exist_ok=True)
+        page.screenshot(path=str(OUTPUT / "mode-shape-springs.png"), full_page=True)
+    finally:
+        page.close()
