@@ -6,7 +6,10 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install test lint run bench validation clean
 
+# The stamp re-installs only when pyproject.toml changes; the warm-up compiles the Numba kernels into their
+# cache when the solver's kernels changed (about 20 s once, about 1 s when the cache is current).
 install: $(STAMP)
+	$(BIN)/python -m solver.warmup
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
