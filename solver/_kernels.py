@@ -410,7 +410,7 @@ def coupled_forces(X, V, t, F, ci, cf, irr, w):
             dy = Yw - (y_head + y_irr[i])
             dz = uz - (z_head + z_irr[i]) + side * lam * dy
             p = (dz / G) ** 1.5 if dz > 0 else 0.0
-            xi_x = (-side * lam * dy + R0 * pitchd / speed) - side * a0 * yawd / speed
+            xi_x = (-side * lam * dy / R0 + R0 * pitchd / speed) - side * a0 * yawd / speed
             rail_rate = dy_head + dy_irr[i] if creep_rail_velocity else dy_irr[i]
             xi_y = (udy - rail_rate) / speed - yaw
             xi_sp = yawd / speed - side * delta / R0

@@ -364,7 +364,7 @@ class CoupledSystem:
         a0 = self.vehicle.params.a0
         yaw, yawd = qv[self._dof_w["yaw"]][:, None], qvd[self._dof_w["yaw"]][:, None]
         pitchd = qvd[self._dof_w["pitch"]][:, None]
-        xi_x = (-SIDES * c.conicity * dy + R0 * pitchd / v) - SIDES * a0 * yawd / v
+        xi_x = (-SIDES * c.conicity * dy / R0 + R0 * pitchd / v) - SIDES * a0 * yawd / v
         rail_rate = dy_head + dy_irr if c.creep_rail_velocity else dy_irr
         xi_y = (ud[:, :, 1] - rail_rate) / v - yaw
         xi_sp = yawd / v - SIDES * c.contact_angle / R0
