@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from solver import SpringSupport, modal_analysis
 from solver.schemas import ModalAnalysisRequest
 
 EXAMPLE = {
@@ -77,6 +78,29 @@ def test_cli_mode_shapes_and_springs(tmp_path):
     assert out["springs"]["count"] == 26
     heave = out["results"]["mindlin"]["floating_slab_frequency_hz"]
     assert 0.95 * out["springs"]["rigid_heave_estimate_hz"] < heave <= out["springs"]["rigid_heave_estimate_hz"]
+    # every grid value is the mode's shape at that grid point (rigid modes first, then the elastic ones), for each
+    # field: a transposed or reordered grid fails
+    request = ModalAnalysisRequest.model_validate(req)
+    modes = modal_analysis(
+        request.slab.to_slab(),
+        "mindlin",
+        request.method,
+        request.resolved_terms(),
+        SpringSupport(6.9e6, 7.5e4, positions),
+    )
+    order = np.concatenate([modes.rigid, modes.elastic[:4]])
+    x, y = np.array(shapes["x"]), np.array(shapes["y"])
+    np.testing.assert_allclose(x, np.linspace(0, 9.06, 9))
+    np.testing.assert_allclose(y, np.linspace(0, 3.15, 5))
+    for field in ("w", "psix", "psiy"):
+        grid = np.array(shapes[field])
+        scale = np.abs(grid).max()
+        for j, yj in enumerate(y):
+            for i, xi in enumerate(x):
+                at = modes.shapes_at([[xi, yj]], order, field=field)[0]
+                np.testing.assert_allclose(
+                    grid[:, j, i], at, rtol=0, atol=1e-9 * scale, err_msg=f"{field} ({xi}, {yj})"
+                )
 
 
 BAD = [
