@@ -7,6 +7,8 @@ outside the irregularity record, with and without the rail-head velocity in the 
 """
 
 import dataclasses
+import importlib.util
+import os
 
 import numpy as np
 import pytest
@@ -17,7 +19,12 @@ from solver.irregularity import random_irregularity
 from solver.track import FloatingSlabTrack, TrackModel
 from solver.vehicle import Vehicle
 
-pytest.importorskip("numba")
+if importlib.util.find_spec("numba") is None:
+    # Without Numba the product runs the NumPy reference only: nothing to compare.  A skip locally, a failure
+    # under CI=true (as tests/service/conftest.py's ``unavailable``): CI must test the kernel it ships.
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail("CI=true but numba is not installed: the compiled kernel is untested", pytrace=False)
+    pytest.skip("numba is not installed", allow_module_level=True)
 
 RTOL = 1e-12
 STATE_FIELDS = ("vertical", "lateral", "approach", "pad_vertical", "pad_lateral", "spring_vertical")

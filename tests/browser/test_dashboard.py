@@ -305,7 +305,7 @@ def test_cancel_from_the_list(server: Server, page: Any) -> None:
 
 def test_table2_thickness_study(server: Server, page: Any) -> None:
     if server.http.get("/v1/studies").status_code == 404:
-        pytest.skip("this service has no /v1/studies yet (the dashboard hides the studies section)")
+        unavailable("this service has no /v1/studies yet (the dashboard hides the studies section)")
     pg = page
     open_home(pg)
     pg.wait_for_selector("#studies-card:not([hidden]) #study-table2")

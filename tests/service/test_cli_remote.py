@@ -16,7 +16,7 @@ import pytest
 
 from cvfst.client import Client
 
-from .conftest import ROOT, assert_same_json, free_port, service_env, start_api, wait_for
+from .conftest import ROOT, assert_same_json, free_port, service_env, start_api, unavailable, wait_for
 from .test_client import MODAL, SHORT_SIM, SLOW_SIM, Server, server  # noqa: F401 - fixture
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(120)]
@@ -138,7 +138,7 @@ def test_api_key_option_and_variable(tmp_path: Path):
 
 def test_study_from_a_file(server: Server, tmp_path: Path):  # noqa: F811
     if "/v1/studies" not in server.routes():
-        pytest.skip("the API has no /v1/studies route yet (app/main.py does not include the studies router)")
+        unavailable("the API has no /v1/studies route yet (app/main.py does not include the studies router)")
     body = {"name": "cli", "kind": "modal_analysis", "base": MODAL, "grid": {"slab.thickness": [0.3, 0.4]}}
     out = cvfst(server, "submit", write(tmp_path, body), "--wait")
     assert out.returncode == 0, out.stderr

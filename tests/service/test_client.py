@@ -32,7 +32,7 @@ from cvfst.client import (
     WaitTimeout,
 )
 
-from .conftest import Proc, assert_same_json, free_port, service_env, start_api, wait_for
+from .conftest import Proc, assert_same_json, free_port, service_env, start_api, unavailable, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(120)]
 
@@ -297,7 +297,9 @@ class LosingProxy:
 
 
 def test_a_retried_submission_makes_one_job(server: Server, client: Client):
-    body = {**MODAL, "n_modes": 3}
+    # A request no other test of this module sends (the study test's child has n_modes 3): the count of jobs
+    # with its hash below must not depend on which tests ran before.
+    body = {**MODAL, "n_modes": 7}
     proxy = LosingProxy(server.port, lose=1)
     try:
         with Client(f"http://127.0.0.1:{proxy.port}", retries=3, backoff=0.1) as lossy:
@@ -305,7 +307,8 @@ def test_a_retried_submission_makes_one_job(server: Server, client: Client):
         assert proxy.connections == 2  # the answer to the first attempt was lost, the retry got one
     finally:
         proxy.close()
-    same = [j for j in client.jobs(kind="modal_analysis", limit=200) if j.input_hash == job.input_hash]
+    listed = client.jobs(kind="modal_analysis", limit=200)
+    same = [j for j in listed if j.input_hash == job.input_hash and not j.study_id]
     assert [j.id for j in same] == [job.id]
     # The same explicit key gives the same job; without a key, force=True makes a new one.
     key = str(uuid.uuid4())
@@ -353,7 +356,7 @@ def test_async_client(server: Server):
 
 def test_study_submit_wait_table(server: Server, client: Client):
     if "/v1/studies" not in server.routes():
-        pytest.skip("the API has no /v1/studies route yet (app/main.py does not include the studies router)")
+        unavailable("the API has no /v1/studies route yet (app/main.py does not include the studies router)")
     progress: list[Study] = []
     study = client.submit_study(
         "modal_analysis", MODAL, grid={"slab.thickness": [0.3, 0.5]}, name="client test",
