@@ -48,8 +48,8 @@ def test_static_track_matches_an_independent_direct_stiffness_solution():
     np.testing.assert_allclose(slab, ref["slab_deflection"], rtol=0.02)
     assert state.spring_vertical.max() == pytest.approx(ref["spring_forces"].max(), rel=0.02)
     assert state.pad_vertical.max() == pytest.approx(ref["pad_forces"].max(), rel=0.02)
-    # equilibrium: the springs carry the load (less the few newtons the pinned rail ends hold down)
-    assert state.spring_vertical.sum() == pytest.approx(1e5, rel=1e-3)
+    # equilibrium: the springs carry the load (less the few newtons the pinned rail ends hold down; measured 1.0e-4)
+    assert state.spring_vertical.sum() == pytest.approx(1e5, rel=5e-4)
 
 
 def test_static_equilibrium_of_the_car_on_the_track(track8):
@@ -62,8 +62,9 @@ def test_static_equilibrium_of_the_car_on_the_track(track8):
     state = ContactState()
     X = static_equilibrium(system)
     system.forces(X, np.zeros_like(X), 0.0, state)
-    np.testing.assert_allclose(state.vertical, vehicle.static_wheel_load, rtol=5e-3)
-    assert state.spring_vertical.sum() == pytest.approx(weight, rel=1e-2)
+    # measured 2.6e-4 (the approach track's fasteners hold a little of the load) and 8.6e-5
+    np.testing.assert_allclose(state.vertical, vehicle.static_wheel_load, rtol=1e-3)
+    assert state.spring_vertical.sum() == pytest.approx(weight, rel=3e-4)
     # and the run from the (default) start on a smooth track stays near it
     r = simulate(vehicle, track8, 22.22, None, duration=0.1)
     P = r.signals["wheel_rail_vertical_force"].data
@@ -170,16 +171,19 @@ def test_moving_force_on_a_simply_supported_rail_matches_the_analytical_series()
     q = np.array([o[1] for o in out])
     x_mid = L / 2
     ours = q @ (track.rail_scale[0] * np.sin(track.wavenumber * x_mid))
-    # Fryba: w = Σ 2F/(mL) sin(kπx/L) [sin(Ω_k t) − (Ω_k/ω_k) sin(ω_k t)] / (ω_k² − Ω_k²), Ω_k = kπv/L
-    w_k, Om = np.sqrt(track.rail_omega2[0]), track.wavenumber * v
+    # Fryba: w = Σ 2F/(mL) sin(kπx/L) [sin(Ω_k t) − (Ω_k/ω_k) sin(ω_k t)] / (ω_k² − Ω_k²), Ω_k = kπv/L, with the
+    # simply supported Euler beam's ω_k = (kπ/L)² √(EI/m) from the rail's section data (not the product's arrays)
+    rail = track.track.rail
+    k_pi_L = np.arange(1, 41) * np.pi / L
+    w_k, Om = k_pi_L**2 * np.sqrt(rail.youngs_modulus * rail.vertical_inertia / m), k_pi_L * v
     series = (
         (2 * F / (m * L))
-        * np.sin(track.wavenumber * x_mid)[None, :]
+        * np.sin(k_pi_L * x_mid)[None, :]
         * (np.sin(np.outer(t, Om)) - (Om / w_k) * np.sin(np.outer(t, w_k)))
         / (w_k**2 - Om**2)
     )
     exact = series.sum(axis=1)
-    assert np.abs(ours - exact).max() < 1e-3 * np.abs(exact).max()
+    assert np.abs(ours - exact).max() < 2e-7 * np.abs(exact).max()  # measured 3.5e-8
 
 
 def test_energy_is_conserved_without_damping_or_excitation():
@@ -204,4 +208,4 @@ def test_energy_is_conserved_without_damping_or_excitation():
 
     zhai_integrate(system, X0, 2e-5, 2500, record, record_every=50)
     e = np.array(energies)
-    assert np.abs(e / e[0] - 1).max() < 1e-2
+    assert np.abs(e / e[0] - 1).max() < 1e-3  # measured 2.4e-4 (Zhai's method is not symplectic)

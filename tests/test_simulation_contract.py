@@ -99,9 +99,15 @@ def test_cli_simulate_prints_the_result_and_saves_the_series(cli_simulation):
     assert len(json.dumps(result)) < 100_000  # the JSON stays small; the series are arrays
 
 
-def test_the_cli_equals_the_library():
+def test_the_cli_equals_the_library(cli_simulation):
+    """`cvfst simulate` (a subprocess) prints what the library returns and saves the same series."""
+    cli_result, cli_arrays = cli_simulation
     request = SimulationRequest.model_validate(SHORT)
     result, arrays = run_with_series("simulation", request)
+    assert json.loads(json.dumps(result["signals"])) == cli_result["signals"]
+    assert set(arrays) == set(cli_arrays)
+    for name, values in arrays.items():
+        np.testing.assert_array_equal(np.asarray(values), cli_arrays[name], err_msg=name)
     again = run_simulation(request)
     assert again["signals"] == result["signals"]  # deterministic: the seed fixes the irregularity
 

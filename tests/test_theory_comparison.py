@@ -85,11 +85,21 @@ def test_both_theories_equal_the_single_runs_on_the_same_irregularity(runs):
         assert f"kirchhoff.{name}_spectrum" in arrays
     assert set(result["arrays"]) == set(arrays)
     assert {"theories", "runs", "comparison"}.isdisjoint(m_res)
-    # the thin plate is stiffer: the two runs differ
-    assert (
-        result["signals"]["slab_acceleration"]["stats"]
-        != result["runs"]["kirchhoff"]["signals"]["slab_acceleration"]["stats"]
+    # The thin plate is stiffer (fewer modes below the same cut-off).  As in the paper (§8: "the rails, wheel-rail
+    # forces and vehicle barely see the plate theory"), the slab's acceleration differs by about a percent
+    # (measured 1.2 % RMS), the peak spring forces by 1.5 % at most (the paper: 7.8 % on its 2 s run) and the wheel-rail
+    # forces by 0.03 % (the bounds: 3-5 × the measured difference).
+    assert result["runs"]["kirchhoff"]["model"]["slab_modes_kept"] < result["model"]["slab_modes_kept"]
+
+    def relative(name, stat):
+        m_stats, k_stats = result["signals"][name]["stats"], result["runs"]["kirchhoff"]["signals"][name]["stats"]
+        return np.array([(k_stats[ch][stat] - m_stats[ch][stat]) / abs(m_stats[ch][stat]) for ch in m_stats])
+
+    assert np.all(
+        (np.abs(relative("slab_acceleration", "rms")) > 2e-3) & (np.abs(relative("slab_acceleration", "rms")) < 0.1)
     )
+    assert np.abs(relative("spring_force", "abs_max")).max() < 5e-2
+    assert np.abs(relative("wheel_rail_vertical_force", "abs_max")).max() < 1.5e-3
 
 
 def test_comparison_is_kirchhoff_minus_mindlin(runs):
