@@ -47,6 +47,12 @@ class Settings(BaseSettings):
     reaper_seconds: float = Field(5.0, description="Period of the reaper loop in each worker, s")
     progress_seconds: float = Field(0.5, description="Minimum interval between progress writes, s")
     worker_seen_seconds: float = Field(60.0, description="/health wants a worker heartbeat this recent, s")
+    consume_stall_seconds: float = Field(
+        30.0,
+        gt=0,
+        description="A worker idle for this long while its queue holds messages is not consuming (e.g. stuck "
+        "on an ack that the broker lost): it stops its heartbeat and exits, for its supervisor to restart it, s",
+    )
 
     migrate_on_start: bool = Field(True, description="Apply Alembic migrations when the API starts")
     test_scenarios: bool = Field(False, description="Register test-only scenario kinds (tests only)")

@@ -148,13 +148,48 @@ def run_job(self: Any, job_id: str) -> str:
 _stop_reaper = threading.Event()
 
 
+class ConsumeWatch:
+    """Notices a worker that no longer consumes: idle (no message reserved) while its queue holds messages,
+    at every observation for ``stall_seconds``.
+
+    kombu's Redis transport keeps the delivery tag of a message whose ack failed (the broker went away
+    while the job ran) counted as unacknowledged; with prefetch 1 the consumer then never asks for another
+    message, although its connection is back.  An idle worker with a non-empty queue takes a message
+    within one broker poll, so a long stretch of both is that state (or any other that stops consuming).
+    """
+
+    def __init__(self, stall_seconds: float):
+        self.stall_seconds = stall_seconds
+        self._since: float | None = None
+
+    def observe(self, idle: bool, depth: int | None, now: float) -> bool:
+        """True once the worker has been idle with messages waiting for ``stall_seconds``."""
+        if not (idle and depth):  # busy, an empty queue, or a broker that cannot say: nothing wrong seen
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = now
+        return now - self._since >= self.stall_seconds
+
+
+def _idle() -> bool:
+    """No message reserved or running in this worker (Celery's own bookkeeping, main process)."""
+    from celery.worker import state as worker_state
+
+    return not worker_state.reserved_requests and not worker_state.active_requests
+
+
+_not_consuming = threading.Event()  # set by the watch: the heartbeat stops, /health stops seeing us
+
+
 def reap_once() -> dict[str, list[str]]:
     """One reaper pass: stale running jobs back to the queue (or failed), unsent queued jobs sent."""
     from app.services.jobs import send
 
     s = get_settings()
     with session_factory()() as session:
-        state.worker_seen(session, WORKER_NAME)
+        if not _not_consuming.is_set():  # the worker heartbeat says "alive and consuming"
+            state.worker_seen(session, WORKER_NAME)
         requeued = state.reap_stale(session, s.stale_seconds)
         # Re-send long-queued jobs only if the broker holds fewer messages than there are queued jobs:
         # otherwise they are merely waiting in a backlog, and re-sending would only add duplicates.
@@ -189,8 +224,18 @@ def _parent_gone() -> bool:
     return bool(parent) and os.getppid() != int(parent)
 
 
+def _exit_for_restart(reason: str) -> None:
+    """Stop this worker so that its supervisor (``cvfst serve``, the container's restart policy) starts a
+    fresh one: a warm shutdown, and a hard exit if that does not finish."""
+    log.critical("%s; exiting so that the supervisor restarts this worker", reason)
+    _not_consuming.set()
+    threading.Timer(30.0, lambda: os._exit(3)).start()
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
 def _reaper_loop() -> None:
-    period = get_settings().reaper_seconds
+    s = get_settings()
+    watch = ConsumeWatch(s.consume_stall_seconds)
     while not _stop_reaper.is_set():
         if _parent_gone():
             log.warning("parent process %s is gone; shutting down", os.environ.get("CVFST_PARENT_PID"))
@@ -200,7 +245,11 @@ def _reaper_loop() -> None:
             reap_once()
         except Exception as exc:  # database or broker away: try again next period
             log.warning("reaper pass failed: %r", exc)
-        _stop_reaper.wait(period)
+        depth = broker_depth()
+        if watch.observe(_idle(), depth, time.monotonic()):
+            _exit_for_restart(f"idle for {s.consume_stall_seconds:g} s while the queue holds {depth} message(s)")
+            return
+        _stop_reaper.wait(s.reaper_seconds)
 
 
 @worker_ready.connect

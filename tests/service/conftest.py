@@ -191,6 +191,71 @@ def redis_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RedisServ
     server.stop()
 
 
+class PgServer:
+    """A private PostgreSQL cluster (initdb into a temporary directory, own port) that a test may SIGKILL and
+    restart; the system server is left alone.  PostgreSQL refuses to run as root, so as root the cluster
+    belongs to the ``postgres`` user."""
+
+    def __init__(self) -> None:
+        import glob
+        import tempfile
+
+        bins = sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb"))
+        found = bins[-1] if bins else shutil.which("initdb")
+        if found is None:
+            unavailable("PostgreSQL server binaries (initdb, postgres) are not installed")
+        self.bin = Path(found).parent
+        self.port = free_port()
+        self.user = "postgres" if os.geteuid() == 0 else None
+        self.dir = Path(tempfile.mkdtemp(prefix="cvfst-pg-"))
+        if self.user is not None:
+            shutil.chown(self.dir, self.user, self.user)
+        self.data = self.dir / "data"
+        self.proc: subprocess.Popen | None = None
+        subprocess.run(
+            [str(self.bin / "initdb"), "-D", str(self.data), "-U", "postgres", "--auth=trust", "-E", "UTF8"],
+            user=self.user, check=True, capture_output=True, timeout=120,
+        )  # fmt: skip
+
+    @property
+    def url(self) -> str:
+        return f"postgresql+psycopg://postgres@127.0.0.1:{self.port}/postgres"
+
+    def start(self) -> None:
+        args = [str(self.bin / "postgres"), "-D", str(self.data), "-p", str(self.port), "-k", str(self.dir)]
+        args += ["-c", "listen_addresses=127.0.0.1", "-c", "max_connections=300", "-c", "fsync=off"]
+        log = open(self.dir / "postgres.log", "ab")  # noqa: SIM115 - closed with the process
+        self.proc = subprocess.Popen(args, user=self.user, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        log.close()
+        import psycopg
+
+        def ready() -> bool:
+            with psycopg.connect(
+                host="127.0.0.1", port=self.port, user="postgres", dbname="postgres", connect_timeout=2
+            ):
+                return True
+
+        wait_for(ready, 60, 0.2, what=f"private PostgreSQL on port {self.port}")
+
+    def kill(self) -> None:
+        """SIGKILL the postmaster and every backend (a crash, not a shutdown)."""
+        if self.proc is not None and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(timeout=10)
+
+    def remove(self) -> None:
+        self.kill()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def pg_server() -> Iterator[PgServer]:
+    server = PgServer()
+    server.start()
+    yield server
+    server.remove()
+
+
 class Proc:
     """A subprocess in its own session, so that a SIGKILL reaches its children too."""
 
