@@ -1,13 +1,50 @@
-"""Engine and session factory.  One engine per process and database URL."""
+"""Engine and session factory.  One engine per process and database URL.
+
+Also what "the database is away" means (:func:`unavailable`) and a bounded retry for it: the API answers
+such errors with 503 + ``Retry-After``, the worker waits them out instead of dropping work.
+"""
 
 from __future__ import annotations
 
+import logging
+import time
+from collections.abc import Callable
 from functools import lru_cache
+from typing import TypeVar
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, exc
 from sqlalchemy.orm import Session, sessionmaker
 
 from .settings import get_settings
+
+log = logging.getLogger("cvfst.db")
+T = TypeVar("T")
+
+
+def unavailable(error: BaseException) -> bool:
+    """True if ``error`` says the database cannot be reached or is busy (a retry later may succeed), as
+    opposed to a fault of the statement: refused or dropped connections, a locked SQLite file, an
+    exhausted connection pool."""
+    if isinstance(error, exc.TimeoutError | exc.OperationalError | exc.InterfaceError):
+        return True
+    return isinstance(error, exc.DBAPIError) and bool(error.connection_invalidated)
+
+
+def retry_unavailable(fn: Callable[[], T], budget_seconds: float, what: str) -> T:
+    """``fn()``, called again with exponential backoff (0.2 s to 5 s) while the database is
+    :func:`unavailable`, for at most ``budget_seconds``; other errors, and the last one, propagate.
+    ``fn`` must open its own session, so that each call starts on a fresh connection."""
+    deadline = time.monotonic() + budget_seconds
+    delay = 0.2
+    while True:
+        try:
+            return fn()
+        except Exception as error:
+            if not unavailable(error) or time.monotonic() + delay > deadline:
+                raise
+            log.warning("%s: database unavailable (%s); retrying in %.1f s", what, type(error).__name__, delay)
+            time.sleep(delay)
+            delay = min(2 * delay, 5.0)
 
 
 def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DB-API connection
@@ -22,11 +59,17 @@ def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001 - DB-API conne
 
 @lru_cache(maxsize=8)
 def engine_for(url: str) -> Engine:
+    s = get_settings()
+    # As many pooled connections as the API has threads (each thread holds at most one), a few more for
+    # the worker's heartbeat and reaper threads; a request that still finds the pool empty waits
+    # db_pool_timeout and is answered 503 + Retry-After (see app.main), not left hanging.
+    pool = {"pool_size": s.api_threads, "max_overflow": 5, "pool_timeout": s.db_pool_timeout}
     if url.startswith("sqlite"):
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30}, **pool)
         event.listen(engine, "connect", _sqlite_pragmas)
     else:
-        engine = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+        # connect_timeout: a database host that does not answer fails the attempt instead of hanging it.
+        engine = create_engine(url, pool_pre_ping=True, connect_args={"connect_timeout": 5}, **pool)
     return engine
 
 

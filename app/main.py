@@ -10,19 +10,24 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio.to_thread
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from .db import unavailable
 from .kinds import public_scenarios
 from .routers import dashboard, jobs, ops, presets, results, scenarios, studies
 from .schemas import StudyRequest
 from .settings import get_settings
 
 log = logging.getLogger("cvfst.api")
+RETRY_AFTER_SECONDS = 2
 
 
 class BodyLimit:
@@ -78,6 +83,19 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
     return JSONResponse({"detail": jsonable_encoder(detail)}, status_code=422)
 
 
+async def _database_error(request: Request, exc: Exception) -> JSONResponse:
+    # The database is away, locked or its pool exhausted: a retry later may succeed, and cvfst.client
+    # retries 503 after Retry-After.  Any other database error is a bug: 500.
+    if not unavailable(exc):
+        return await _unexpected(request, exc)
+    log.warning("database unavailable on %s %s: %s", request.method, request.url.path, type(exc).__name__)
+    return JSONResponse(
+        {"detail": "the database is temporarily unavailable; retry later"},
+        status_code=503,
+        headers={"Retry-After": str(RETRY_AFTER_SECONDS)},
+    )
+
+
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.exception("unhandled error on %s %s", request.method, request.url.path)
     return JSONResponse({"detail": "internal server error"}, status_code=500)
@@ -86,6 +104,8 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings = get_settings()
+    # Blocking work runs on this many threads, and the database pool has as many connections (app.db).
+    anyio.to_thread.current_default_thread_limiter().total_tokens = settings.api_threads
     if settings.migrate_on_start:
         from .migrate import upgrade
 
@@ -139,6 +159,8 @@ def create_app() -> FastAPI:
     app.include_router(ops.router)
     app.include_router(dashboard.router)
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(DBAPIError, _database_error)
+    app.add_exception_handler(PoolTimeout, _database_error)
     app.add_exception_handler(Exception, _unexpected)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]

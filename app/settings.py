@@ -54,6 +54,19 @@ class Settings(BaseSettings):
         "on an ack that the broker lost): it stops its heartbeat and exits, for its supervisor to restart it, s",
     )
 
+    api_threads: int = Field(
+        40, ge=1, le=1000, description="Threads of one API process for blocking work (= its database pool size)"
+    )
+    db_pool_timeout: float = Field(
+        3.0, gt=0, description="Longest wait for a pooled database connection before answering 503, s"
+    )
+    db_retry_seconds: float = Field(
+        120.0,
+        ge=0,
+        description="How long a worker keeps retrying a database that is away before it gives the message "
+        "back to the broker (claim) or gives up on the job (result), s",
+    )
+
     migrate_on_start: bool = Field(True, description="Apply Alembic migrations when the API starts")
     test_scenarios: bool = Field(False, description="Register test-only scenario kinds (tests only)")
 

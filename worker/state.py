@@ -9,7 +9,7 @@ from __future__ import annotations
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import and_, false, func, or_, select, update
+from sqlalchemy import and_, false, func, or_, select, text, update
 from sqlalchemy.orm import Session
 
 from app.arrays import store_array
@@ -190,4 +190,11 @@ def worker_seen(session: Session, name: str) -> None:
     res = session.execute(update(WorkerHeartbeat).where(WorkerHeartbeat.name == name).values(seen_at=now))
     if res.rowcount == 0:
         session.add(WorkerHeartbeat(name=name, seen_at=now))
+    session.commit()
+
+
+def probe_write(session: Session) -> None:
+    """A write transaction that changes nothing: does the database take writes now?"""
+    session.execute(text("SELECT 1"))  # opens the transaction
+    session.execute(update(WorkerHeartbeat).where(false()).values(seen_at=utcnow()))
     session.commit()

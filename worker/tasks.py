@@ -14,12 +14,14 @@ import socket
 import threading
 import time
 import traceback
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
-from celery.exceptions import SoftTimeLimitExceeded
+from celery.exceptions import Reject, SoftTimeLimitExceeded
 from celery.signals import worker_process_init, worker_ready, worker_shutdown
+from sqlalchemy.orm import Session
 
-from app.db import dispose_all, session_factory
+from app.db import dispose_all, retry_unavailable, session_factory, unavailable
 from app.kinds import public_scenarios
 from app.models import Job
 from app.settings import get_settings
@@ -29,6 +31,7 @@ from .celery_app import TASK_NAME, app
 
 log = logging.getLogger("cvfst.worker")
 WORKER_NAME = f"{socket.gethostname()}:{os.getpid()}"
+T = TypeVar("T")
 
 
 class JobStopped(Exception):
@@ -88,46 +91,73 @@ class _Runner:
                 raise JobStopped(self.job_id)
 
 
+def _db(fn: Callable[[Session], T], what: str) -> T:
+    """``fn(session)`` on a fresh session, retried while the database is away (``db_retry_seconds``)."""
+
+    def once() -> T:
+        with session_factory()() as session:
+            return fn(session)
+
+    return retry_unavailable(once, get_settings().db_retry_seconds, what)
+
+
+def _claim(session: Session, job_id: str) -> tuple[int | None, Any]:
+    """(attempt, (kind, input, in a study)) if this worker now runs the job, else (None, its status)."""
+    attempt = state.claim(session, job_id, WORKER_NAME)
+    if attempt is None:
+        return None, state.status_of(session, job_id)
+    job = session.get(Job, job_id)
+    return attempt, (job.kind, job.input, job.study_id is not None)
+
+
 @app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True, ignore_result=True)
 def run_job(self: Any, job_id: str) -> str:
-    factory = session_factory()
-    with factory() as session:
-        attempt = state.claim(session, job_id, WORKER_NAME)
-        if attempt is None:
-            status = state.status_of(session, job_id)
-            log.info("job %s not claimed (status %s): nothing to do", job_id, status)
-            return f"skipped ({status})"
-        job = session.get(Job, job_id)
-        kind, payload, in_study = job.kind, job.input, job.study_id is not None
+    try:
+        attempt, info = _db(lambda session: _claim(session, job_id), f"claim of job {job_id}")
+    except Exception as exc:
+        if not unavailable(exc):
+            raise
+        # Not claimed, so not ours to drop: the message goes back to the broker for a later delivery
+        # (acking it would leave the job queued with no message until the reaper's re-send).
+        log.warning("job %s not claimed, database still unavailable (%r): message re-queued", job_id, exc)
+        raise Reject(f"database unavailable: {exc!r}", requeue=True) from None
+    if attempt is None:
+        log.info("job %s not claimed (status %s): nothing to do", job_id, info)
+        return f"skipped ({info})"
+    kind, payload, in_study = info
     log.info("job %s (%s) attempt %d started", job_id, kind, attempt)
+    # The heartbeat runs until the outcome is stored: checking, summarising and storing a large result
+    # takes time too, and a silent job would look lost to the reaper.
+    with _Runner(job_id, attempt) as runner:
+        return _run(runner, job_id, attempt, kind, payload, in_study)
+
+
+def _run(runner: _Runner, job_id: str, attempt: int, kind: str, payload: Any, in_study: bool) -> str:
+    def fail(error: str) -> str:
+        _db(lambda session: state.fail(session, job_id, attempt, error), f"failure of job {job_id}")
+        return "failed"
+
     try:
         scenarios = public_scenarios()
         if kind not in scenarios:
             raise ValueError(f"this worker does not know the scenario kind {kind!r}")
         scenario = scenarios[kind]
-        with _Runner(job_id, attempt) as runner:
-            request = scenario.request_model.model_validate(payload)
-            # Time-domain scenarios also return large arrays (time series): stored beside the result.
-            result, arrays = scenario.run_with_series(request, runner.progress)
+        request = scenario.request_model.model_validate(payload)
+        # Time-domain scenarios also return large arrays (time series): stored beside the result.
+        result, arrays = scenario.run_with_series(request, runner.progress)
     except JobStopped:
         log.info("job %s stopped: cancelled or taken over", job_id)
         return "stopped"
     except SoftTimeLimitExceeded:
-        with factory() as session:
-            state.fail(session, job_id, attempt, f"time limit of {get_settings().soft_time_limit:g} s exceeded")
-        return "failed"
+        return fail(f"time limit of {get_settings().soft_time_limit:g} s exceeded")
     except Exception as exc:
         log.warning("job %s failed: %s", job_id, traceback.format_exc())
-        with factory() as session:
-            state.fail(session, job_id, attempt, f"{type(exc).__name__}: {exc}")
-        return "failed"
+        return fail(f"{type(exc).__name__}: {exc}")
     try:
         # NaN or Infinity cannot be stored as JSON nor served; say so instead of failing at the insert.
         json.dumps(result, allow_nan=False)
     except (TypeError, ValueError) as exc:
-        with factory() as session:
-            state.fail(session, job_id, attempt, f"the result is not valid JSON: {exc}")
-        return "failed"
+        return fail(f"the result is not valid JSON: {exc}")
     summary = None
     if in_study:  # the key numbers of the study table, extracted once
         from solver.studies import summarize
@@ -136,8 +166,9 @@ def run_job(self: Any, job_id: str) -> str:
             summary = summarize(kind, result)
         except Exception:  # the API fills it in later; the result itself is what matters
             log.warning("summary of study child %s failed: %s", job_id, traceback.format_exc())
-    with factory() as session:
-        ok = state.succeed(session, job_id, attempt, result, arrays, summary)
+    ok = _db(
+        lambda session: state.succeed(session, job_id, attempt, result, arrays, summary), f"result of job {job_id}"
+    )
     log.info("job %s %s", job_id, "succeeded" if ok else "finished but was no longer ours; result dropped")
     return "succeeded" if ok else "dropped"
 
@@ -182,15 +213,53 @@ def _idle() -> bool:
 _not_consuming = threading.Event()  # set by the watch: the heartbeat stops, /health stops seeing us
 
 
+class DatabaseContinuity:
+    """For how long this process has been able to write to the database without interruption.
+
+    A running job's heartbeat older than ``stale_seconds`` means "worker lost" only if the database took
+    writes all that time: after an outage or a held lock, nobody's heartbeat could be written, and the
+    reaper must first give every worker ``stale_seconds`` to write one again.  A write that fails, or
+    takes longer than ``slow_seconds`` (it waited on a lock), starts the count again.
+    """
+
+    def __init__(self, slow_seconds: float):
+        self.slow_seconds = slow_seconds
+        self._since: float | None = None
+
+    def observe(self, ok: bool, took: float, now: float) -> None:
+        if not ok:
+            self._since = None
+        elif took > self.slow_seconds or self._since is None:
+            self._since = now  # available again from now on
+        # else: still continuously available since self._since
+
+    def available_for(self, now: float) -> float:
+        return 0.0 if self._since is None else now - self._since
+
+
+_continuity = DatabaseContinuity(slow_seconds=max(get_settings().heartbeat_seconds, 1.0))
+
+
 def reap_once() -> dict[str, list[str]]:
     """One reaper pass: stale running jobs back to the queue (or failed), unsent queued jobs sent."""
     from app.services.jobs import send
 
     s = get_settings()
     with session_factory()() as session:
-        if not _not_consuming.is_set():  # the worker heartbeat says "alive and consuming"
-            state.worker_seen(session, WORKER_NAME)
-        requeued = state.reap_stale(session, s.stale_seconds)
+        start = time.monotonic()
+        try:
+            if not _not_consuming.is_set():  # the worker heartbeat says "alive and consuming"
+                state.worker_seen(session, WORKER_NAME)
+            else:
+                state.probe_write(session)
+        except Exception:
+            _continuity.observe(False, 0.0, time.monotonic())
+            raise
+        now = time.monotonic()
+        _continuity.observe(True, now - start, now)
+        requeued = []
+        if _continuity.available_for(now) >= s.stale_seconds:
+            requeued = state.reap_stale(session, s.stale_seconds)
         # Re-send long-queued jobs only if the broker holds fewer messages than there are queued jobs:
         # otherwise they are merely waiting in a backlog, and re-sending would only add duplicates.
         depth = broker_depth()

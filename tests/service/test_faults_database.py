@@ -1,0 +1,123 @@
+"""Fault tests: the database goes away (a private PostgreSQL SIGKILLed and restarted) or stalls (a SQLite
+write lock held for 40 s) while jobs run and wait.
+
+Production layout: a uvicorn API and two Celery workers on a private Redis and a private PostgreSQL.
+Embedded layout: ``cvfst serve`` (API + supervised worker) on SQLite and the filesystem broker.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from .conftest import FAST_TIMINGS, Proc, Stack, free_port, running_stack, service_env, wait_for
+
+pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(300)]
+TERMINAL = {"succeeded", "failed", "cancelled"}
+
+
+def report(layout: str, fault: str, jobs: list[dict], recovery: float) -> dict[str, int]:
+    succeeded = sum(j["status"] == "succeeded" for j in jobs)
+    twice = sum(j["attempts"] > 1 for j in jobs)
+    numbers = {"submitted": len(jobs), "succeeded": succeeded, "lost": len(jobs) - succeeded, "run_twice": twice}
+    print(f"\n[fault] {layout} / {fault}: {numbers}, recovery {recovery:.1f} s")
+    return numbers
+
+
+@contextmanager
+def serve_stack(env: dict[str, str], tmp: Path) -> Iterator[Stack]:
+    """``cvfst serve`` (the embedded layout: API and its supervised worker in one command)."""
+    s = Stack(env, tmp, free_port())
+    cvfst = str(Path(sys.executable).with_name("cvfst"))
+    s.api = Proc([cvfst, "serve", "--host", "127.0.0.1", "--port", str(s.port)], env, tmp / "serve.log")
+    try:
+        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"cvfst serve\n{s.api.tail()}")
+        yield s
+    finally:
+        s.close()
+
+
+# --------------------------------------------------------------------------------------------------
+# Production: PostgreSQL crash
+
+
+REQUEUE_SECONDS = 60  # the reaper's re-send of a lost message; recovery must not wait for it
+
+
+@pytest.fixture(scope="module")
+def prod(pg_server, redis_server, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    tmp = tmp_path_factory.mktemp("db-faults")
+    env = service_env(
+        database_url=pg_server.url,
+        broker_url=redis_server.url,
+        var_dir=str(tmp / "var"),
+        test_scenarios="1",
+        **FAST_TIMINGS,
+        requeue_seconds=str(REQUEUE_SECONDS),
+    )
+    with running_stack(env, tmp, workers=2) as s:
+        yield s
+
+
+def test_postgres_crash_jobs_wait_and_run_once_api_answers_503(prod: Stack, pg_server):
+    jobs = [prod.submit("/v1/sleeps", {"seconds": 3.0, "steps": 30, "tag": f"pg-{k}"}) for k in range(6)]
+    wait_for(
+        lambda: sum(prod.job(j["id"])["status"] == "running" for j in jobs) == 2, 30, 0.1,
+        what=f"both workers busy\n{prod.logs()}",
+    )  # fmt: skip
+    pg_server.kill()
+    down = time.monotonic()
+    answers = []
+    while time.monotonic() - down < 15:  # a 15 s outage; the API is asked all along
+        r = prod.http.get(f"/v1/jobs/{jobs[-1]['id']}")
+        answers.append((r.status_code, r.headers.get("Retry-After")))
+        if len(answers) == 1:
+            post = prod.http.post("/v1/sleeps", json={"seconds": 0.1, "tag": "during-outage"})
+            answers.append((post.status_code, post.headers.get("Retry-After")))
+        time.sleep(1.0)
+    pg_server.start()
+    back = time.monotonic()
+    done = [prod.wait_status(j["id"], TERMINAL, 120) for j in jobs]
+    recovery = time.monotonic() - back
+    numbers = report("production", "PostgreSQL SIGKILL for 15 s, workers busy", done, recovery)
+    print(f"[fault] API answers during the outage: {sorted(set(answers))}")
+    assert {code for code, _ in answers} == {503}, answers
+    assert all(after is not None and float(after) > 0 for _, after in answers), answers
+    assert numbers["succeeded"] == len(jobs), (done, prod.logs())
+    assert numbers["run_twice"] == 0, done
+    # The queued jobs kept their messages: they ran on the workers' own retries, long before a re-send.
+    assert recovery < REQUEUE_SECONDS / 2, recovery
+
+
+# --------------------------------------------------------------------------------------------------
+# Embedded: a SQLite write lock held for 40 s
+
+
+def test_sqlite_write_lock_40s_does_not_requeue_the_running_job(tmp_path: Path):
+    env = service_env(var_dir=str(tmp_path / "var"), test_scenarios="1", **FAST_TIMINGS)
+    with serve_stack(env, tmp_path) as s:
+        job = s.submit("/v1/sleeps", {"seconds": 30.0, "steps": 300, "tag": "lock"})
+        wait_for(lambda: s.job(job["id"])["progress"]["fraction"] > 0.02, 30, 0.1, what="the job running")
+        db = sqlite3.connect(tmp_path / "var" / "cvfst.db", isolation_level=None)
+        db.execute("BEGIN IMMEDIATE")  # the write lock: every other writer waits (busy_timeout 30 s) or fails
+        locked = time.monotonic()
+        try:
+            while time.monotonic() - locked < 40:
+                assert s.job(job["id"])["status"] == "running"  # reads go on (WAL)
+                time.sleep(1.0)
+        finally:
+            db.execute("ROLLBACK")
+            db.close()
+        released = time.monotonic()
+        done = s.wait_status(job["id"], TERMINAL, 90)
+        recovery = time.monotonic() - released
+        numbers = report("embedded", "SQLite write lock held 40 s, job running", [done], recovery)
+        log = s.api.log_path.read_text(errors="replace")
+    assert numbers["succeeded"] == 1 and done["attempts"] == 1, (done, log[-3000:])
+    assert "re-queued" not in log, log[-3000:]
