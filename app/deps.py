@@ -61,6 +61,19 @@ def get_caller(
 CallerDep = Annotated[Caller, Depends(get_caller)]
 
 
+def get_optional_caller(
+    settings: SettingsDep, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> Caller | None:
+    """The caller for routes open to anyone (``/health``): None for an anonymous caller or a wrong key."""
+    try:
+        return get_caller(settings, credentials)
+    except HTTPException:
+        return None
+
+
+OptionalCallerDep = Annotated[Caller | None, Depends(get_optional_caller)]
+
+
 def visible_job(
     job_id: Annotated[str, Path(description="Job id", max_length=64)], session: SessionDep, caller: CallerDep
 ) -> Job:

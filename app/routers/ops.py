@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+import asyncio
+
+from fastapi import APIRouter, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import PlainTextResponse
 
-from ..deps import CallerDep, SessionDep, SettingsDep
+from ..deps import CallerDep, OptionalCallerDep, SessionDep, SettingsDep
 from ..schemas import Health
 from ..services import ops
+from ..settings import Settings
 
 router = APIRouter(tags=["operations"])
+
+
+async def _shared_report(request: Request, settings: Settings) -> ops.HealthReport:
+    """The health report; requests that arrive while one is being computed share it, so that however many
+    anonymous callers ask at once, the database and the broker see one check (no denial-of-service lever)."""
+    state = request.app.state
+    task = getattr(state, "health_task", None)
+    if task is None or task.done():
+        task = asyncio.ensure_future(run_in_threadpool(ops.health_report, settings))
+        state.health_task = task
+    return await asyncio.shield(task)  # a caller that disconnects does not cancel the others' answer
 
 
 @router.get(
@@ -18,20 +32,22 @@ router = APIRouter(tags=["operations"])
     response_model=Health,
     responses={503: {"model": Health, "description": "Database or broker unreachable, or no worker seen"}},
     summary="Database and broker reachable, a worker heartbeat seen",
+    description="No key needed. Which workers were seen, and why a check failed, only with a valid key "
+    "(or with authentication off).",
 )
-async def health(response: Response, session: SessionDep, settings: SettingsDep) -> Health:
-    db_ok, db_msg = await run_in_threadpool(ops.check_database, session)
-    broker_ok, broker_msg = await run_in_threadpool(ops.check_broker)
-    workers = await run_in_threadpool(ops.workers_seen, session, settings.worker_seen_seconds) if db_ok else []
-    ok = db_ok and broker_ok and bool(workers)
-    response.status_code = 200 if ok else 503
+async def health(request: Request, response: Response, settings: SettingsDep, caller: OptionalCallerDep) -> Health:
+    report = await _shared_report(request, settings)
+    response.status_code = 200 if report.ok else 503
+    if not report.ok:
+        response.headers["Retry-After"] = "5"
+    internals = caller is not None  # host:pid of workers and error texts are not for anonymous callers
     return Health(
-        status="ok" if ok else "degraded",
-        database=db_ok,
-        broker=broker_ok,
-        worker_seen=bool(workers),
-        workers=workers,
-        detail={"database": db_msg, "broker": broker_msg},
+        status="ok" if report.ok else "degraded",
+        database=report.database[0],
+        broker=report.broker[0],
+        worker_seen=bool(report.workers),
+        workers=report.workers if internals else [],
+        detail={"database": report.database[1], "broker": report.broker[1]} if internals else {},
     )
 
 

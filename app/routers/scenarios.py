@@ -60,6 +60,9 @@ def _submit_route(kind: str, description: str):  # noqa: ANN202 - a FastAPI endp
         except job_service.Conflict as exc:
             raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
         job = submitted.job
+        # Give the pooled connection back now: a re-submission's lookup left a transaction open, and a
+        # Prefer: wait would hold that connection for the whole wait (a storm of them drains the pool).
+        await run_in_threadpool(session.close)
         out = JobWithResult.of(job)
         response.headers["Location"] = out.links.self
         wait = parse_prefer_wait(prefer, settings.max_wait_seconds)

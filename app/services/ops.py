@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from datetime import timedelta
 
 from sqlalchemy import case, func, select, text
 from sqlalchemy.orm import Session
 
+from ..db import session_factory
 from ..models import STATUSES, Job, WorkerHeartbeat, utcnow
 from ..settings import Settings
 
@@ -32,6 +34,26 @@ def check_broker() -> tuple[bool, str]:
         return True, "ok"
     except Exception as exc:
         return False, f"{type(exc).__name__}: {exc}"[:300]
+
+
+@dataclass(frozen=True)
+class HealthReport:
+    database: tuple[bool, str]
+    broker: tuple[bool, str]
+    workers: list[str]
+
+    @property
+    def ok(self) -> bool:
+        return self.database[0] and self.broker[0] and bool(self.workers)
+
+
+def health_report(settings: Settings) -> HealthReport:
+    """Database, broker and worker heartbeats.  The session is closed before the broker is pinged, so that
+    a slow broker does not keep a pooled connection."""
+    with session_factory()() as session:
+        database = check_database(session)
+        workers = workers_seen(session, settings.worker_seen_seconds) if database[0] else []
+    return HealthReport(database, check_broker(), workers)
 
 
 def workers_seen(session: Session, within_seconds: float) -> list[str]:

@@ -99,25 +99,33 @@ def test_postgres_crash_jobs_wait_and_run_once_api_answers_503(prod: Stack, pg_s
 # Embedded: a SQLite write lock held for 40 s
 
 
-def test_sqlite_write_lock_40s_does_not_requeue_the_running_job(tmp_path: Path):
+def test_sqlite_write_lock_does_not_requeue_the_running_job(tmp_path: Path):
+    """A writer holds the SQLite write lock until the running job's heartbeat has failed on it (busy
+    timeout, 30 s), and lets go just then: the reaper, waiting on the same lock, writes first and finds
+    the heartbeat 30 s old - not written because nobody could write, not because the worker is gone."""
     env = service_env(var_dir=str(tmp_path / "var"), test_scenarios="1", **FAST_TIMINGS)
     with serve_stack(env, tmp_path) as s:
-        job = s.submit("/v1/sleeps", {"seconds": 30.0, "steps": 300, "tag": "lock"})
-        wait_for(lambda: s.job(job["id"])["progress"]["fraction"] > 0.02, 30, 0.1, what="the job running")
+        # One progress call at the start: afterwards only the heartbeat thread writes the row.
+        job = s.submit("/v1/sleeps", {"seconds": 40.0, "steps": 1, "tag": "lock"})
+        s.wait_status(job["id"], {"running"}, 30)
+        time.sleep(1.0)
+        failed_beat = f"heartbeat of {job['id']} failed"
         db = sqlite3.connect(tmp_path / "var" / "cvfst.db", isolation_level=None)
         db.execute("BEGIN IMMEDIATE")  # the write lock: every other writer waits (busy_timeout 30 s) or fails
         locked = time.monotonic()
         try:
-            while time.monotonic() - locked < 40:
+            while failed_beat not in s.api.log_path.read_text(errors="replace"):
+                assert time.monotonic() - locked < 60, s.api.tail()
                 assert s.job(job["id"])["status"] == "running"  # reads go on (WAL)
-                time.sleep(1.0)
+                time.sleep(0.05)
         finally:
             db.execute("ROLLBACK")
             db.close()
         released = time.monotonic()
         done = s.wait_status(job["id"], TERMINAL, 90)
         recovery = time.monotonic() - released
-        numbers = report("embedded", "SQLite write lock held 40 s, job running", [done], recovery)
+        fault = f"SQLite write lock held {released - locked:.0f} s, job running"
+        numbers = report("embedded", fault, [done], recovery)
         log = s.api.log_path.read_text(errors="replace")
     assert numbers["succeeded"] == 1 and done["attempts"] == 1, (done, log[-3000:])
     assert "re-queued" not in log, log[-3000:]
