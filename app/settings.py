@@ -32,6 +32,12 @@ class Settings(BaseSettings):
     api_keys: str = Field("", description="Comma-separated API keys; empty disables authentication")
     max_body_bytes: int = Field(1_000_000, description="Largest accepted request body, bytes")
     max_job_seconds: float = Field(600.0, description="Refuse requests whose cost estimate exceeds this, s")
+    max_result_values: float = Field(
+        5e6, gt=0, description="Refuse requests whose result would hold more numbers than this (JSON result)"
+    )
+    max_job_memory_bytes: float = Field(
+        2e9, gt=0, description="Refuse requests whose estimated peak memory in the worker exceeds this, bytes"
+    )
     max_study_designs: int = Field(5000, ge=1, description="Largest number of designs in one study")
     max_study_seconds: float = Field(
         250_000.0, description="Refuse studies whose summed cost estimate exceeds this (CPU seconds)"

@@ -176,7 +176,21 @@ def estimate_modal_cost(request: ModalAnalysisRequest) -> dict[str, float]:
         dof = max(dof, 3 * per_field if theory == "mindlin" else per_field)
     # Dense symmetric eigen-solution in four symmetry blocks, ~1e-9 s per (n/4)^3 flop-unit, plus assembly.
     seconds = len(request.theories) * (2 * 4 * (dof / 4) ** 3 * 1.5e-9 + 2e-6 * dof**2 + 0.01)
-    return {"unknowns": float(dof), "seconds": float(seconds)}
+    # Mode shapes on the grid: (3 rigid + n_modes) shapes per field (w; ψx, ψy for Mindlin) per theory.
+    values = 0
+    if request.mode_shape_grid is not None:
+        points = request.mode_shape_grid.nx * request.mode_shape_grid.ny
+        fields = sum(3 if theory == "mindlin" else 1 for theory in request.theories)
+        values = (3 + request.n_modes) * points * fields
+    # Peak memory: the dense Ritz matrices and eigenvectors (~4 dof² doubles), and each result value held
+    # as a Python float in a list, as JSON text and as the database driver's copy (~120 bytes together).
+    memory = 8 * 4 * dof**2 + 120 * values
+    return {
+        "unknowns": float(dof),
+        "seconds": float(seconds),
+        "result_values": float(values),
+        "memory_bytes": float(memory),
+    }
 
 
 # --------------------------------------------------------------------------------------------------

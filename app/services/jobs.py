@@ -97,6 +97,26 @@ def _existing(session: Session, kind: str, digest: str, idem: str | None, dedup:
     return None
 
 
+# The request field that makes a kind's result large, named in the 422 (the rest of the body otherwise).
+SIZE_FIELDS = {"modal_analysis": "mode_shape_grid"}
+
+
+def output_size_errors(kind: str, estimate: dict[str, Any], settings: Settings) -> list[dict[str, Any]]:
+    """Errors (pydantic style) if the estimated result size or peak memory is over the configured limits: a
+    job that the worker cannot store is refused at validation, not failed after its run."""
+    loc = ["body", SIZE_FIELDS[kind]] if kind in SIZE_FIELDS else ["body"]
+    errors = []
+    values, memory = float(estimate.get("result_values", 0)), float(estimate.get("memory_bytes", 0))
+    if values > settings.max_result_values:
+        msg = f"the result would hold {values:.3g} numbers, over the limit of {settings.max_result_values:.3g}"
+        errors.append({"loc": loc, "msg": f"{msg}; use a coarser grid or fewer modes", "type": "value_error"})
+    if memory > settings.max_job_memory_bytes:
+        limit = settings.max_job_memory_bytes
+        msg = f"estimated peak memory {memory / 1e9:.3g} GB exceeds the limit of {limit / 1e9:.3g} GB"
+        errors.append({"loc": loc, "msg": f"{msg}; reduce the problem size", "type": "value_error"})
+    return errors
+
+
 def submit(
     session: Session,
     settings: Settings,
@@ -123,6 +143,9 @@ def submit(
         raise InvalidRequest(
             [{"loc": ["body"], "msg": f"cannot estimate cost: {exc}", "type": "value_error"}]
         ) from None
+    size_errors = output_size_errors(kind, estimate, settings)
+    if size_errors:
+        raise InvalidRequest(size_errors)
     if seconds > settings.max_job_seconds:
         raise TooCostly(
             f"estimated run time {seconds:.3g} s exceeds the limit of {settings.max_job_seconds:g} s "

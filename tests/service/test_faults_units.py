@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from worker.tasks import ConsumeWatch
@@ -91,3 +93,76 @@ def refuse() -> None:
     from sqlalchemy.exc import OperationalError
 
     raise OperationalError("SELECT 1", {}, Exception("connection refused"))
+
+
+# --------------------------------------------------------------------------------------------------
+# Item 2: the output size is bounded at validation; the heartbeat lives until the result is stored
+
+
+def _count_numbers(value: object) -> int:
+    if isinstance(value, list):
+        return sum(_count_numbers(v) for v in value)
+    return 1 if isinstance(value, float | int) else 0
+
+
+def test_modal_result_size_estimate_counts_the_mode_shape_numbers_of_a_real_run():
+    from solver.scenarios import SCENARIOS
+
+    scenario = SCENARIOS["modal_analysis"]
+    body = {"n_modes": 3, "theories": ["mindlin", "kirchhoff"], "terms": {"x": 6, "y": 4}}
+    request = scenario.request_model.model_validate({**body, "mode_shape_grid": {"nx": 5, "ny": 4}})
+    result = scenario.runner(request, lambda *_: None)
+    fields = [
+        shapes[name]
+        for theory in result["results"].values()
+        for shapes in [theory["mode_shapes"]]
+        for name in ("w", "psix", "psiy")
+        if name in shapes
+    ]
+    assert scenario.estimate(request)["result_values"] == sum(_count_numbers(f) for f in fields) > 0
+    assert scenario.estimate(scenario.request_model.model_validate(body))["result_values"] == 0
+
+
+def test_huge_mode_shape_grid_is_refused_with_422_naming_the_field(client):
+    big = {
+        "n_modes": 500,
+        "theories": ["kirchhoff"],
+        "terms": {"x": 40, "y": 25},
+        "mode_shape_grid": {"nx": 201, "ny": 201},
+    }
+    r = client.post("/v1/modal-analyses", json=big)
+    assert r.status_code == 422, r.text
+    errors = r.json()["detail"]
+    assert all(e["loc"] == ["body", "mode_shape_grid"] for e in errors), errors
+    assert any("numbers, over the limit" in e["msg"] for e in errors), errors
+    assert any("peak memory" in e["msg"] for e in errors), errors
+    small = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 11, "ny": 5}}
+    assert client.post("/v1/modal-analyses", json=small).status_code == 202
+
+
+def test_heartbeat_goes_on_while_the_result_is_stored(client, monkeypatch):
+    """A store that takes longer than the heartbeat period still sees heartbeats written during it."""
+    from app.db import session_factory
+    from app.models import Job
+    from worker import state, tasks
+
+    monkeypatch.setenv("CVFST_HEARTBEAT_SECONDS", "0.1")
+    from .conftest import reset_settings
+
+    reset_settings()
+    job = client.post("/v1/sleeps", json={"seconds": 0.05, "steps": 1, "tag": "slow-store"}).json()
+    seen: list[object] = []
+    real_succeed = state.succeed
+
+    def slow_succeed(session, job_id, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        with session_factory()() as other:
+            before = other.get(Job, job_id).heartbeat_at
+        time.sleep(1.0)  # e.g. a large result being written
+        with session_factory()() as other:
+            seen.append((before, other.get(Job, job_id).heartbeat_at))
+        return real_succeed(session, job_id, *args, **kwargs)
+
+    monkeypatch.setattr(state, "succeed", slow_succeed)
+    assert tasks.run_job(job["id"]) == "succeeded"
+    ((before, during),) = seen
+    assert during > before, seen
