@@ -16,7 +16,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DataError, DBAPIError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -73,6 +73,58 @@ class BodyLimit:
         await response({"type": "http"}, _no_receive, send)
 
 
+# The dashboard loads only its own scripts (no inline script); its markup and plotly set inline styles.
+CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+    "font-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'; "
+    "form-action 'self'"
+)
+# Swagger UI and ReDoc pages load FastAPI's CDN assets and an inline script: no CSP there.
+NO_CSP_PATHS = ("/docs", "/redoc")
+
+
+class Guard:
+    """Outermost layer of the app: security headers on every answer; a URL with a NUL byte is refused
+    (PostgreSQL cannot compare text with NUL); an unexpected error becomes a JSON 500 *here*, so that it
+    does not reach the server (which would close the keep-alive connection the client reuses)."""
+
+    def __init__(self, app: ASGIApp):
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path = scope.get("path", "")
+        headers = [
+            (b"x-content-type-options", b"nosniff"),
+            (b"referrer-policy", b"no-referrer"),
+            (b"x-frame-options", b"DENY"),
+        ]
+        if not path.startswith(NO_CSP_PATHS):
+            headers.append((b"content-security-policy", CSP.encode()))
+        started = False
+
+        async def send_with_headers(message: Message) -> None:
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+                message = {**message, "headers": [*message.get("headers", []), *headers]}
+            await send(message)
+
+        if "\x00" in path or b"%00" in scope.get("query_string", b"") or b"%00" in scope.get("raw_path", b""):
+            response = JSONResponse({"detail": "the URL contains a NUL byte"}, status_code=400)
+            await response(scope, _no_receive, send_with_headers)
+            return
+        try:
+            await self.app(scope, receive, send_with_headers)
+        except Exception:
+            log.exception("unhandled error on %s %s", scope.get("method"), path)
+            if not started:  # otherwise the answer is under way and cannot be changed
+                response = JSONResponse({"detail": "internal server error"}, status_code=500)
+                await response(scope, _no_receive, send_with_headers)
+
+
 async def _no_receive() -> Message:
     return {"type": "http.disconnect"}
 
@@ -94,6 +146,14 @@ async def _database_error(request: Request, exc: Exception) -> JSONResponse:
         status_code=503,
         headers={"Retry-After": str(RETRY_AFTER_SECONDS)},
     )
+
+
+async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
+    # Text the database cannot hold (a NUL character on PostgreSQL, a lone surrogate anywhere): the
+    # input's fault, not the server's.
+    log.info("unstorable input on %s %s: %s", request.method, request.url.path, exc)
+    msg = "the request holds text that cannot be stored (a NUL character or a lone UTF-16 surrogate)"
+    return JSONResponse({"detail": [{"loc": ["body"], "msg": msg, "type": "value_error"}]}, status_code=422)
 
 
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
@@ -161,8 +221,10 @@ def create_app() -> FastAPI:
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(DBAPIError, _database_error)
     app.add_exception_handler(PoolTimeout, _database_error)
-    app.add_exception_handler(Exception, _unexpected)
+    app.add_exception_handler(DataError, _unstorable)
+    app.add_exception_handler(UnicodeError, _unstorable)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(Guard)  # added last: the outermost
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     return app
 

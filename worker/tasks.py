@@ -265,16 +265,23 @@ def reap_once() -> dict[str, list[str]]:
         depth = broker_depth()
         include_old = depth is None or depth < state.queued_count(session)
         resent = state.unsent_queued(session, s.requeue_seconds, include_old=include_old)
+    sent, unsent = [], []
     for job_id in requeued + resent:
         try:
             send(job_id)
+            sent.append(job_id)
         except Exception as exc:  # broker away: mark unsent so that a later pass tries again
             log.warning("reaper could not send %s: %r", job_id, exc)
+            unsent.append(job_id)
             with session_factory()() as session:
                 state.mark_unsent(session, job_id)
     if requeued or resent:
-        log.warning("reaper: re-queued %s, re-sent %s", requeued, resent)
-    return {"requeued": requeued, "resent": resent}
+        # Say what happened to each: a job whose message could not be sent is not "re-sent".
+        log.warning(
+            "reaper: re-queued (no heartbeat for %g s) %s; sent to the broker %s; not sent, retried next pass %s",
+            s.stale_seconds, requeued, sent, unsent,
+        )  # fmt: skip
+    return {"requeued": requeued, "resent": [j for j in resent if j in sent], "unsent": unsent}
 
 
 def broker_depth() -> int | None:

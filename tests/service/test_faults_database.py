@@ -7,6 +7,7 @@ Embedded layout: ``cvfst serve`` (API + supervised worker) on SQLite and the fil
 
 from __future__ import annotations
 
+import re
 import sqlite3
 import sys
 import time
@@ -128,4 +129,4 @@ def test_sqlite_write_lock_does_not_requeue_the_running_job(tmp_path: Path):
         numbers = report("embedded", fault, [done], recovery)
         log = s.api.log_path.read_text(errors="replace")
     assert numbers["succeeded"] == 1 and done["attempts"] == 1, (done, log[-3000:])
-    assert "re-queued" not in log, log[-3000:]
+    assert not re.search(rf"re-queued \(no heartbeat[^;]*{job['id']}", log), log[-3000:]
