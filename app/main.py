@@ -24,6 +24,7 @@ from .db import unavailable
 from .kinds import public_scenarios
 from .routers import dashboard, jobs, ops, presets, results, scenarios, studies
 from .schemas import StudyRequest
+from .services import jobs as job_service
 from .settings import get_settings
 
 log = logging.getLogger("cvfst.api")
@@ -156,6 +157,11 @@ async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": [{"loc": ["body"], "msg": msg, "type": "value_error"}]}, status_code=422)
 
 
+async def _conflict(request: Request, exc: Exception) -> JSONResponse:
+    # A service-level conflict raised where the route does not map it itself (e.g. a study's Idempotency-Key).
+    return JSONResponse({"detail": str(exc)}, status_code=409)
+
+
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.exception("unhandled error on %s %s", request.method, request.url.path)
     return JSONResponse({"detail": "internal server error"}, status_code=500)
@@ -221,6 +227,7 @@ def create_app() -> FastAPI:
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(DBAPIError, _database_error)
     app.add_exception_handler(PoolTimeout, _database_error)
+    app.add_exception_handler(job_service.Conflict, _conflict)
     app.add_exception_handler(DataError, _unstorable)
     app.add_exception_handler(UnicodeError, _unstorable)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

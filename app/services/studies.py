@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import logging
 from dataclasses import dataclass
 from datetime import datetime
@@ -91,6 +92,22 @@ def _designs(settings: Settings, spec: StudyRequest, base: dict[str, Any]) -> li
     return study_math.expand_designs(spec.overrides, spec.grid)
 
 
+def _same_or_conflict(existing: Study, spec: StudyRequest, base: dict[str, Any]) -> Study:
+    """The study an Idempotency-Key already made, if this request is the same one (as for jobs: a key reused
+    with a different request is a client error, 409, not a silent answer with the earlier study)."""
+
+    def as_stored(value: Any) -> Any:  # what a JSON column gives back
+        return json.loads(json.dumps(value, sort_keys=True))
+
+    stored = existing.spec or {}
+    same = (existing.kind, existing.name, existing.base) == (spec.kind, spec.name, as_stored(base)) and all(
+        stored.get(k) == as_stored(getattr(spec, k)) for k in ("overrides", "grid", "labels")
+    )
+    if not same:
+        raise Conflict("Idempotency-Key was already used with a different study request")
+    return existing
+
+
 def submit(
     session: Session, settings: Settings, payload: Any, owner: str | None, idempotency_key: str | None = None
 ) -> Submitted:
@@ -107,7 +124,7 @@ def submit(
     if idem is not None:
         existing = session.scalars(select(Study).where(Study.idempotency_key == idem)).first()
         if existing is not None:
-            return Submitted(existing, created=False, child_ids=[])
+            return Submitted(_same_or_conflict(existing, spec, base), created=False, child_ids=[])
     designs = _designs(settings, spec, base)
 
     # Validate and cost every design before anything is stored: one bad design rejects the whole study.
@@ -183,7 +200,7 @@ def submit(
         existing = session.scalars(select(Study).where(Study.idempotency_key == idem)).first()
         if existing is None:
             raise
-        return Submitted(existing, created=False, child_ids=[])
+        return Submitted(_same_or_conflict(existing, spec, base), created=False, child_ids=[])
     return Submitted(study, created=True, child_ids=[j.id for j in jobs])
 
 

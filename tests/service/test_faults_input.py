@@ -114,3 +114,15 @@ def test_dashboard_satisfies_its_csp_in_a_browser(tmp_path: Path):
     finally:
         proc.stop()
     assert violations == [], violations
+
+
+def test_study_idempotency_key_reused_with_another_body_is_409(client):
+    a = {**STUDY, "name": "t", "grid": {"slab.thickness": [0.2, 0.3]}}
+    key = {"Idempotency-Key": "study-key-1"}
+    first = client.post("/v1/studies", json=a, headers=key)
+    assert first.status_code == 202, first.text
+    again = client.post("/v1/studies", json=a, headers=key)
+    assert again.status_code == 200 and again.json()["id"] == first.json()["id"]
+    for other in ({**a, "grid": {"slab.thickness": [0.2, 0.4]}}, {**a, "name": "u"}, {**a, "base": {"n_modes": 3}}):
+        r = client.post("/v1/studies", json=other, headers=key)
+        assert r.status_code == 409, (other, r.text)
