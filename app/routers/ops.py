@@ -54,10 +54,11 @@ async def health(request: Request, response: Response, settings: SettingsDep, ca
 @router.get(
     "/metrics",
     response_class=PlainTextResponse,
-    summary="Prometheus metrics: jobs by kind and status, run-time histogram",
+    summary="Prometheus metrics: jobs by kind and status, run-time histogram (the caller's own jobs with keys on)",
     responses={200: {"content": {"text/plain": {}}}},
 )
-def metrics(session: SessionDep, settings: SettingsDep, _caller: CallerDep) -> PlainTextResponse:
+def metrics(session: SessionDep, settings: SettingsDep, caller: CallerDep) -> PlainTextResponse:
     return PlainTextResponse(
-        ops.prometheus_text(session, settings), media_type="text/plain; version=0.0.4; charset=utf-8"
+        ops.prometheus_text(session, settings, caller.owner, caller.auth),
+        media_type="text/plain; version=0.0.4; charset=utf-8",
     )

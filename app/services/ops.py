@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from datetime import timedelta
 
-from sqlalchemy import case, func, select, text
+from sqlalchemy import case, func, select, text, true
 from sqlalchemy.orm import Session
 
 from ..db import session_factory
@@ -69,13 +69,17 @@ def _esc(v: str) -> str:
     return v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
 
 
-def prometheus_text(session: Session, settings: Settings) -> str:
-    """Metrics in the Prometheus text exposition format (version 0.0.4)."""
+def prometheus_text(session: Session, settings: Settings, owner: str | None = None, auth: bool = False) -> str:
+    """Metrics in the Prometheus text exposition format (version 0.0.4).  With authentication on, the job
+    metrics count the caller's own jobs only (another tenant's workload is not theirs to see)."""
+    mine = (Job.owner == owner) if auth else true()
     lines = [
         "# HELP cvfst_jobs Jobs in the database by kind and status.",
         "# TYPE cvfst_jobs gauge",
     ]
-    counts = session.execute(select(Job.kind, Job.status, func.count()).group_by(Job.kind, Job.status)).all()
+    counts = session.execute(
+        select(Job.kind, Job.status, func.count()).where(mine).group_by(Job.kind, Job.status)
+    ).all()
     seen = {(k, s): n for k, s, n in counts}
     for kind in sorted({k for k, _ in seen}):
         for st in STATUSES:
@@ -90,7 +94,7 @@ def prometheus_text(session: Session, settings: Settings) -> str:
     cols = [func.count(), func.coalesce(func.sum(d), 0.0)]
     cols += [func.sum(case((d <= b, 1), else_=0)) for b in DURATION_BUCKETS]
     rows = session.execute(
-        select(Job.kind, *cols).where(Job.status == "succeeded", d.is_not(None)).group_by(Job.kind)
+        select(Job.kind, *cols).where(mine, Job.status == "succeeded", d.is_not(None)).group_by(Job.kind)
     ).all()
     for kind, count, total, *buckets in rows:
         k = _esc(kind)
@@ -100,7 +104,9 @@ def prometheus_text(session: Session, settings: Settings) -> str:
         lines.append(f'cvfst_job_duration_seconds_sum{{kind="{k}"}} {float(total):.6f}')
         lines.append(f'cvfst_job_duration_seconds_count{{kind="{k}"}} {count}')
 
-    attempts = session.execute(select(Job.kind, func.coalesce(func.sum(Job.attempts), 0)).group_by(Job.kind)).all()
+    attempts = session.execute(
+        select(Job.kind, func.coalesce(func.sum(Job.attempts), 0)).where(mine).group_by(Job.kind)
+    ).all()
     lines += [
         "# HELP cvfst_job_attempts_total Attempts started, by kind.",
         "# TYPE cvfst_job_attempts_total counter",

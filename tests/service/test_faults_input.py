@@ -126,3 +126,13 @@ def test_study_idempotency_key_reused_with_another_body_is_409(client):
     for other in ({**a, "grid": {"slab.thickness": [0.2, 0.4]}}, {**a, "name": "u"}, {**a, "base": {"n_modes": 3}}):
         r = client.post("/v1/studies", json=other, headers=key)
         assert r.status_code == 409, (other, r.text)
+
+
+def test_metrics_count_only_the_callers_jobs_when_keys_are_on(settings_env, monkeypatch):
+    with make_client(monkeypatch, CVFST_API_KEYS="key-a,key-b") as c:
+        a, b = {"Authorization": "Bearer key-a"}, {"Authorization": "Bearer key-b"}
+        for k in range(3):
+            assert c.post("/v1/sleeps", json={"seconds": 0, "tag": f"a{k}"}, headers=a).status_code == 202
+        assert c.post("/v1/sleeps", json={"seconds": 0, "tag": "b"}, headers=b).status_code == 202
+        assert 'cvfst_jobs{kind="_sleep",status="queued"} 3' in c.get("/metrics", headers=a).text
+        assert 'cvfst_jobs{kind="_sleep",status="queued"} 1' in c.get("/metrics", headers=b).text
