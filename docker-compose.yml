@@ -1,6 +1,9 @@
 # Production-shaped stack: PostgreSQL, Redis, the API and N workers (docker compose up --scale worker=N).
+# Secrets come from the environment (or an .env file beside this one): CVFST_DB_PASSWORD is required.
+# The API is published on 127.0.0.1 only; to publish it on every interface set CVFST_BIND=0.0.0.0 *and*
+# CVFST_API_KEYS (comma-separated keys), so that it is not open to anyone who can reach the host.
 x-cvfst-env: &cvfst-env
-  CVFST_DATABASE_URL: postgresql+psycopg://cvfst:cvfst@postgres:5432/cvfst
+  CVFST_DATABASE_URL: postgresql+psycopg://cvfst:${CVFST_DB_PASSWORD:?set CVFST_DB_PASSWORD}@postgres:5432/cvfst
   CVFST_BROKER_URL: redis://redis:6379/0
   CVFST_API_KEYS: ${CVFST_API_KEYS:-}
   CVFST_MAX_JOB_SECONDS: ${CVFST_MAX_JOB_SECONDS:-600}
@@ -10,8 +13,11 @@ services:
     image: postgres:16
     environment:
       POSTGRES_USER: cvfst
-      POSTGRES_PASSWORD: cvfst
+      POSTGRES_PASSWORD: ${CVFST_DB_PASSWORD:?set CVFST_DB_PASSWORD}
       POSTGRES_DB: cvfst
+    # Each API process pools up to CVFST_API_THREADS + 5 connections (40 + 5 by default; two processes),
+    # each worker a few: room for those and some workers.
+    command: ["postgres", "-c", "max_connections=300"]
     volumes:
       - pgdata:/var/lib/postgresql/data
     healthcheck:
@@ -40,7 +46,7 @@ services:
     environment:
       <<: *cvfst-env
     ports:
-      - "8000:8000"
+      - "${CVFST_BIND:-127.0.0.1}:${CVFST_PORT:-8000}:8000"
     depends_on:
       postgres:
         condition: service_healthy
