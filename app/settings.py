@@ -32,6 +32,12 @@ class Settings(BaseSettings):
     api_keys: str = Field("", description="Comma-separated API keys; empty disables authentication")
     max_body_bytes: int = Field(1_000_000, description="Largest accepted request body, bytes")
     max_job_seconds: float = Field(600.0, description="Refuse requests whose cost estimate exceeds this, s")
+    max_result_values: float = Field(
+        5e6, gt=0, description="Refuse requests whose result would hold more numbers than this (JSON result)"
+    )
+    max_job_memory_bytes: float = Field(
+        2e9, gt=0, description="Refuse requests whose estimated peak memory in the worker exceeds this, bytes"
+    )
     max_study_designs: int = Field(5000, ge=1, description="Largest number of designs in one study")
     max_study_seconds: float = Field(
         250_000.0, description="Refuse studies whose summed cost estimate exceeds this (CPU seconds)"
@@ -47,6 +53,25 @@ class Settings(BaseSettings):
     reaper_seconds: float = Field(5.0, description="Period of the reaper loop in each worker, s")
     progress_seconds: float = Field(0.5, description="Minimum interval between progress writes, s")
     worker_seen_seconds: float = Field(60.0, description="/health wants a worker heartbeat this recent, s")
+    consume_stall_seconds: float = Field(
+        30.0,
+        gt=0,
+        description="A worker idle for this long while its queue holds messages is not consuming (e.g. stuck "
+        "on an ack that the broker lost): it stops its heartbeat and exits, for its supervisor to restart it, s",
+    )
+
+    api_threads: int = Field(
+        40, ge=1, le=1000, description="Threads of one API process for blocking work (= its database pool size)"
+    )
+    db_pool_timeout: float = Field(
+        3.0, gt=0, description="Longest wait for a pooled database connection before answering 503, s"
+    )
+    db_retry_seconds: float = Field(
+        120.0,
+        ge=0,
+        description="How long a worker keeps retrying a database that is away before it gives the message "
+        "back to the broker (claim) or gives up on the job (result), s",
+    )
 
     migrate_on_start: bool = Field(True, description="Apply Alembic migrations when the API starts")
     test_scenarios: bool = Field(False, description="Register test-only scenario kinds (tests only)")

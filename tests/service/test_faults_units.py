@@ -1,0 +1,168 @@
+"""Unit tests of the fault-handling logic that the process-level fault tests exercise end to end."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from worker.tasks import ConsumeWatch
+
+
+def test_consume_watch_flags_only_a_long_idle_stretch_with_messages_waiting():
+    watch = ConsumeWatch(stall_seconds=10)
+    assert not watch.observe(idle=True, depth=3, now=0.0)
+    assert not watch.observe(idle=True, depth=3, now=9.0)
+    assert watch.observe(idle=True, depth=3, now=10.0)
+    # Any observation of a busy worker, an empty queue or a broker that cannot answer starts over.
+    for idle, depth in ((False, 3), (True, 0), (True, None)):
+        watch = ConsumeWatch(stall_seconds=10)
+        watch.observe(idle=True, depth=3, now=0.0)
+        assert not watch.observe(idle=idle, depth=depth, now=5.0)
+        assert not watch.observe(idle=True, depth=3, now=12.0)
+        assert watch.observe(idle=True, depth=3, now=22.0)
+
+
+def test_database_continuity_restarts_after_a_failed_or_slow_write():
+    from worker.tasks import DatabaseContinuity
+
+    c = DatabaseContinuity(slow_seconds=1.0)
+    assert c.available_for(0.0) == 0.0
+    c.observe(True, 0.01, now=0.0)
+    c.observe(True, 0.01, now=5.0)
+    assert c.available_for(7.0) == 7.0
+    c.observe(False, 0.0, now=8.0)  # the write failed: nobody could write
+    assert c.available_for(9.0) == 0.0
+    c.observe(True, 0.01, now=10.0)
+    assert c.available_for(12.0) == 2.0
+    c.observe(True, 25.0, now=40.0)  # the write waited 25 s on a lock: available again only from now
+    assert c.available_for(41.0) == 1.0
+
+
+def test_database_unavailable_answers_503_with_retry_after_other_database_errors_500(client, monkeypatch):
+    from sqlalchemy.exc import OperationalError, ProgrammingError
+    from sqlalchemy.orm import Session
+
+    def refused(*_a, **_k):
+        raise OperationalError("SELECT 1", {}, ConnectionRefusedError("connection refused"))
+
+    monkeypatch.setattr(Session, "get", refused)
+    r = client.get("/v1/jobs/abc")
+    assert r.status_code == 503 and float(r.headers["Retry-After"]) > 0, r.text
+
+    def bug(*_a, **_k):
+        raise ProgrammingError("SELECT nonsense", {}, Exception("syntax error"))
+
+    monkeypatch.setattr(Session, "get", bug)
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    with TestClient(create_app(), raise_server_exceptions=False) as c:
+        assert c.get("/v1/jobs/abc").status_code == 500
+
+
+def test_retry_unavailable_retries_only_unavailability_within_its_budget():
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    from app.db import retry_unavailable
+
+    calls = []
+
+    def flaky() -> str:
+        calls.append(1)
+        if len(calls) < 3:
+            raise OperationalError("UPDATE", {}, Exception("database is locked"))
+        return "ok"
+
+    assert retry_unavailable(flaky, 10, "test") == "ok" and len(calls) == 3
+    calls.clear()
+
+    def broken() -> None:
+        calls.append(1)
+        raise IntegrityError("INSERT", {}, Exception("duplicate"))
+
+    with pytest.raises(IntegrityError):
+        retry_unavailable(broken, 10, "test")
+    assert len(calls) == 1
+    with pytest.raises(OperationalError):
+        retry_unavailable(refuse, 0.5, "test")  # still away when the budget is spent: the error propagates
+
+
+def refuse() -> None:
+    from sqlalchemy.exc import OperationalError
+
+    raise OperationalError("SELECT 1", {}, Exception("connection refused"))
+
+
+# --------------------------------------------------------------------------------------------------
+# Item 2: the output size is bounded at validation; the heartbeat lives until the result is stored
+
+
+def _count_numbers(value: object) -> int:
+    if isinstance(value, list):
+        return sum(_count_numbers(v) for v in value)
+    return 1 if isinstance(value, float | int) else 0
+
+
+def test_modal_result_size_estimate_counts_the_mode_shape_numbers_of_a_real_run():
+    from solver.scenarios import SCENARIOS
+
+    scenario = SCENARIOS["modal_analysis"]
+    body = {"n_modes": 3, "theories": ["mindlin", "kirchhoff"], "terms": {"x": 6, "y": 4}}
+    request = scenario.request_model.model_validate({**body, "mode_shape_grid": {"nx": 5, "ny": 4}})
+    result = scenario.runner(request, lambda *_: None)
+    fields = [
+        shapes[name]
+        for theory in result["results"].values()
+        for shapes in [theory["mode_shapes"]]
+        for name in ("w", "psix", "psiy")
+        if name in shapes
+    ]
+    assert scenario.estimate(request)["result_values"] == sum(_count_numbers(f) for f in fields) > 0
+    assert scenario.estimate(scenario.request_model.model_validate(body))["result_values"] == 0
+
+
+def test_huge_mode_shape_grid_is_refused_with_422_naming_the_field(client):
+    big = {
+        "n_modes": 500,
+        "theories": ["kirchhoff"],
+        "terms": {"x": 40, "y": 25},
+        "mode_shape_grid": {"nx": 201, "ny": 201},
+    }
+    r = client.post("/v1/modal-analyses", json=big)
+    assert r.status_code == 422, r.text
+    errors = r.json()["detail"]
+    assert all(e["loc"] == ["body", "mode_shape_grid"] for e in errors), errors
+    assert any("numbers, over the limit" in e["msg"] for e in errors), errors
+    assert any("peak memory" in e["msg"] for e in errors), errors
+    small = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 11, "ny": 5}}
+    assert client.post("/v1/modal-analyses", json=small).status_code == 202
+
+
+def test_heartbeat_goes_on_while_the_result_is_stored(client, monkeypatch):
+    """A store that takes longer than the heartbeat period still sees heartbeats written during it."""
+    from app.db import session_factory
+    from app.models import Job
+    from worker import state, tasks
+
+    monkeypatch.setenv("CVFST_HEARTBEAT_SECONDS", "0.1")
+    from .conftest import reset_settings
+
+    reset_settings()
+    job = client.post("/v1/sleeps", json={"seconds": 0.05, "steps": 1, "tag": "slow-store"}).json()
+    seen: list[object] = []
+    real_succeed = state.succeed
+
+    def slow_succeed(session, job_id, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        with session_factory()() as other:
+            before = other.get(Job, job_id).heartbeat_at
+        time.sleep(1.0)  # e.g. a large result being written
+        with session_factory()() as other:
+            seen.append((before, other.get(Job, job_id).heartbeat_at))
+        return real_succeed(session, job_id, *args, **kwargs)
+
+    monkeypatch.setattr(state, "succeed", slow_succeed)
+    assert tasks.run_job(job["id"]) == "succeeded"
+    ((before, during),) = seen
+    assert during > before, seen
