@@ -40,6 +40,7 @@ __all__ = [
     "CoupledSystem",
     "StabilityReport",
     "parked_system",
+    "moving_equilibrium",
     "static_equilibrium",
     "track_static_response",
     "track_stiffness",
@@ -488,6 +489,13 @@ class CoupledSystem:
 
 def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9, max_iter: int = 60) -> np.ndarray:
     """State X with ``F(X, 0, t) = 0``: the whole system at rest under gravity (chord Newton, see :meth:`jacobian`)."""
+    return _static_solve(system, t, tol, max_iter)[0]
+
+
+def _static_solve(
+    system: CoupledSystem, t: float, tol: float = 1e-9, max_iter: int = 60
+) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray], np.ndarray]:
+    """:func:`static_equilibrium`, with the last linearised solver ``r ↦ J⁻¹ r`` and its active DOFs."""
     X = np.zeros(system.n_dof)
     veh = system.vehicle
     S = system.slices
@@ -509,12 +517,44 @@ def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9,
         F = system.forces(X, np.zeros_like(X), t)
         residual = np.abs(F[active]).max()
         if residual < tol * scale:
-            return X
+            return X, solve, active
         if residual > 0.5 * previous:
             solve, active = _linearised_solver(system, X, t, active)
         previous = residual
         X[active] += solve(F[active])
     raise RuntimeError(f"static equilibrium did not converge: residual {np.abs(F).max():.3g} N")
+
+
+def moving_equilibrium(system: CoupledSystem, t: float = 0.0, travel: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """State ``(X, V)`` of the car running at constant speed over the track, to start a run from (SPEC §5).
+
+    The static solution alone has every velocity zero, while in the moving state the deflection basin
+    travels with the car: the rails under a wheel and the wheel itself move at ``v`` times the slope of the
+    basin under it.  Starting from rest therefore kicks the contact (a start-up transient of a few percent
+    of the wheel load).  Here, with ``X_s(x)`` the static equilibrium with the car at position ``x``:
+
+    * ``V = v dX_s/dx`` and ``A = v² d²X_s/dx²`` (the basin carried along with the car), by central
+      differences of three static equilibria with the car moved by ``0, ± travel`` (m), an error of order
+      ``(travel / fastener pitch)²``;
+    * ``X = X_s + J⁻¹ r`` with ``r`` the out-of-balance force ``F(X_s, V) − M A`` of the track DOFs: one
+      linearised correction so that the damping and inertia forces of that motion are balanced on the
+      track (the car rides on the corrected track).  The car's own out-of-balance forces are left out:
+      corrected through its soft suspension and creep-held lateral DOFs it overshoots (measured on the
+      default track at 80 km/h: car-body acceleration 0.08 m/s² instead of the steady 0.03).
+
+    Measured on the default track at 80 km/h on a smooth track (``docs/validation.md``, "Transient spectra
+    and start state"): every wheel-rail force within 0.7 % of a run settled over one slab length before,
+    against 4 % from rest.
+    """
+    h = travel / system.speed
+    X, solve, active = _static_solve(system, t)
+    X_ahead, X_behind = static_equilibrium(system, t + h), static_equilibrium(system, t - h)
+    V = (X_ahead - X_behind) / (2 * h)
+    A = (X_ahead - 2 * X + X_behind) / h**2
+    residual = system.forces(X, V, t) - system.mass * A
+    residual[system.slices["vehicle"]] = 0.0
+    X[active] += solve(residual[active])
+    return X, V
 
 
 def _linearised_solver(
@@ -573,16 +613,19 @@ def zhai_integrate(
     progress_every: int = 500,
     psi: float = 0.5,
     phi: float = 0.5,
+    V0: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Zhai's explicit two-step method (SPEC §5); first step with ψ = φ = 0.
 
+    Starts from displacements ``X0`` and velocities ``V0`` (default: at rest).
     ``record(k, X, V, A, contact)`` is called every ``record_every`` steps (k = step index, 0 = start).
     Returns the final (X, V).
     """
     m = system.mass
+    V0 = np.zeros_like(X0) if V0 is None else np.asarray(V0, dtype=float)
     if isinstance(system, CoupledSystem) and system._kernel_usable():
-        return _zhai_compiled(system, X0, dt, n_steps, record, record_every, progress, progress_every, psi, phi)
-    X, V = X0.copy(), np.zeros_like(X0)
+        return _zhai_compiled(system, X0, V0, dt, n_steps, record, record_every, progress, progress_every, psi, phi)
+    X, V = X0.copy(), V0.copy()
     state = ContactState()
     A = system.forces(X, V, 0.0, state) / m
     A_prev = A
@@ -603,6 +646,7 @@ def zhai_integrate(
 def _zhai_compiled(
     system: CoupledSystem,
     X0: np.ndarray,
+    V0: np.ndarray,
     dt: float,
     n_steps: int,
     record: Callable[[int, np.ndarray, np.ndarray, np.ndarray, ContactState], None],
@@ -619,9 +663,12 @@ def _zhai_compiled(
     m = np.ascontiguousarray(system.mass, dtype=float)
     buf = np.zeros((5, system.n_dof))  # rows X, V, A, A_prev, F: updated in place by the kernel
     X, V, A, A_prev, F = buf
-    if np.shape(X0) != X.shape or m.shape != X.shape:  # the kernel does not check its indices
-        raise ValueError(f"X0 and system.mass must have shape ({system.n_dof},), got {np.shape(X0)}, {m.shape}")
+    if np.shape(X0) != X.shape or np.shape(V0) != X.shape or m.shape != X.shape:  # the kernel does not check
+        raise ValueError(
+            f"X0, V0 and system.mass must have shape ({system.n_dof},), got {np.shape(X0)}, {np.shape(V0)}, {m.shape}"
+        )
     X[:] = X0
+    V[:] = V0
     args = system._kernel_args()
     _kernels.coupled_forces(X, V, 0.0, F, *args)
     np.divide(F, m, out=A)

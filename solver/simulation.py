@@ -1,8 +1,9 @@
 """A car running over the floating slab track: set-up, run, and the output signals (SPEC §7).
 
 ``simulate`` places the car on the rails with its rear wheelset at the start of the second slab (the
-first and last slabs keep the car clear of the rails' pinned ends), solves the static equilibrium of
-the whole system under gravity, and integrates with Zhai's method, streaming the selected signals into
+first and last slabs keep the car clear of the rails' pinned ends), solves the quasi-static moving state
+of the whole system under gravity (the static equilibrium and its rate of change as the car moves), and
+integrates with Zhai's method, streaming the selected signals into
 preallocated arrays every ``output_interval``.
 
 :func:`car_placement` (where the car starts, the default duration, whether the car fits on the rails) and
@@ -23,7 +24,7 @@ import numpy as np
 
 from ._blas import single_threaded_blas
 from .contact import ContactParameters
-from .dynamics import ContactState, CoupledSystem, StabilityReport, static_equilibrium, zhai_integrate
+from .dynamics import ContactState, CoupledSystem, StabilityReport, moving_equilibrium, zhai_integrate
 from .irregularity import TrackIrregularity, fade_in_window, profile_irregularity
 from .track import FloatingSlabTrack, TrackModel
 from .vehicle import GRAVITY, Vehicle, VehicleParameters
@@ -185,7 +186,8 @@ def simulate(
     fade_in_length: float = 3.0,
     trace_memory: bool = False,
 ) -> SimulationResult:
-    """Run the coupled vehicle - track simulation.
+    """Run the coupled vehicle - track simulation, from the car's quasi-static moving state
+    (:func:`solver.dynamics.moving_equilibrium`) so that no start-up transient enters the record.
 
     Parameters
     ----------
@@ -229,14 +231,14 @@ def simulate(
     stability.check(time_step)
 
     if progress:
-        progress(0.0, "static equilibrium")
-    X0 = static_equilibrium(system)
+        progress(0.0, "moving equilibrium")
+    X0, V0 = moving_equilibrium(system)
     n_steps = int(round(duration / time_step))
     every = max(1, int(round(output_interval / time_step)))
     n_out = n_steps // every + 1
     recorder = _Recorder(system, k_obs, slab_points, rail_points, n_out)
     t_setup = time.perf_counter() - t_wall
-    zhai_integrate(system, X0, time_step, n_steps, recorder, record_every=every, progress=progress)
+    zhai_integrate(system, X0, time_step, n_steps, recorder, record_every=every, progress=progress, V0=V0)
     memory = {"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}  # Linux: kB
     if trace_memory:
         memory["peak_python_memory_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
@@ -263,6 +265,11 @@ def simulate(
             "static_wheel_load": vehicle.static_wheel_load,
             "x_front_start": x_front,
             "observe_slab": observe_slab,
+            # The run starts from the car's quasi-static moving state (dynamics.moving_equilibrium), not from
+            # rest: no start-up transient to leave out, so the statistics cover the whole record.
+            "start_state": "moving quasi-static equilibrium",
+            "statistics_window_s": [0.0, float(n_out - 1) * every * time_step],
+            "irregularity_fade_in": {"zero_before_m": x_front, "ramp_length_m": fade_in_length},
         },
         timing={
             "simulated_s": duration,
