@@ -8,7 +8,10 @@ Two set-ups:
   as the running-train model with the car taken away.
 
 Both are integrated with Zhai's method from rest, and the accelerance FRF (acceleration / force) of
-each response point is estimated from the records (``solver.postprocess.frf_accelerance``).
+each response point is estimated from the records (``solver.postprocess.frf_accelerance``, H1): no window
+on the force, an exponential window on both records only where the response is truncated
+(``solver.postprocess.transient_window``), and the band the blow excites (the force spectrum within 20 dB
+of its peak) reported with it.
 :func:`bare_slab_accelerance` gives the exact FRF of the bare slab by a direct complex solve, against
 which the time-domain route is checked.
 """
@@ -22,7 +25,7 @@ import numpy as np
 
 from ._blas import single_threaded_blas
 from .dynamics import ContactState, parked_system, zhai_integrate
-from .postprocess import frf_accelerance
+from .postprocess import excited_band, fourier_transform, frf_accelerance, transient_window
 from .simulation import Signal
 from .track import FloatingSlabTrack, TrackModel
 
@@ -109,6 +112,11 @@ class _MountedTrack:
         return F + self.pulse(t) * self.load
 
 
+def _force_spectrum(force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    ft = fourier_transform(force, dt, exp_tau_s=None)
+    return ft.frequency_hz, ft.magnitude
+
+
 def bare_slab_accelerance(
     tm: TrackModel, point: np.ndarray, response_points: np.ndarray, frequency_hz: np.ndarray
 ) -> np.ndarray:
@@ -178,10 +186,23 @@ def hammer_test(
     )
     dt_out = every * time_step
     labels = [f"p{i + 1}({x:.3f},{y:.3f})" for i, (x, y) in enumerate(pts)]
+    # No window on the force (it is exactly zero after the blow); the response is left unwindowed when it
+    # has decayed inside the record, else (truncated) the weakest exponential window that makes it decay,
+    # applied to force and response alike so that H1 is that of the same, slightly more damped, system.
+    tau = transient_window(acc, dt_out)
+    window = "rect" if tau is None else "exponential"
+    band = excited_band(*_force_spectrum(force[:, 0], dt_out))
     frf = {}
     for j, label in enumerate(labels):
-        est = frf_accelerance(force[:, 0], acc[:, j], dt_out)
-        frf[label] = {"frequency_hz": est.frequency_hz, "magnitude": est.magnitude, "phase_rad": est.phase_rad}
+        est = frf_accelerance(force[:, 0], acc[:, j], dt_out, window=window, exp_tau_s=tau)
+        frf[label] = {
+            "frequency_hz": est.frequency_hz,
+            "magnitude": est.magnitude,
+            "phase_rad": est.phase_rad,
+            "window": window,
+            "exp_tau_s": tau,
+            "excited_band_hz": band,
+        }
     return ImpactResult(
         time=np.arange(n_out) * dt_out,
         signals={

@@ -41,6 +41,7 @@ from scipy import signal as _signal
 __all__ = [
     "AmplitudeSpectrum",
     "FRFResult",
+    "FourierTransform",
     "InsertionLoss",
     "LEVEL_REFERENCES",
     "SignalSpectra",
@@ -50,6 +51,8 @@ __all__ = [
     "amplitude_spectrum",
     "compare_runs",
     "downsample_minmax",
+    "excited_band",
+    "fourier_transform",
     "frf_accelerance",
     "insertion_loss",
     "iso2631_weighting",
@@ -61,6 +64,7 @@ __all__ = [
     "statistics",
     "third_octave_bands",
     "third_octave_levels",
+    "transient_window",
     "vlz",
     "vlz_from_levels",
     "vlz_weighting_db",
@@ -128,6 +132,12 @@ def _window(name: str, n: int) -> np.ndarray:
     if name == "hann":
         return _signal.get_window("hann", n, fftbins=True)
     raise ValueError(f"window must be 'hann' or 'rect', got {name!r}")
+
+
+def _tail_ratio(x: np.ndarray) -> float:
+    peak = np.abs(x).max()
+    n_tail = max(1, int(round(0.05 * x.shape[0])))
+    return float(np.abs(x[-n_tail:]).max() / peak) if peak > 0 else 0.0
 
 
 def _broadcast_window(w: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -291,6 +301,116 @@ def amplitude_spectrum(
     )
 
 
+#: A transient record has decayed when the largest ``|x|`` over its last 5 % is at most this fraction of its
+#: peak; otherwise the exponential window brings its end down to this fraction (hammer-testing practice).
+TRANSIENT_END_RATIO = 0.01
+
+
+def transient_window(x: Any, dt: float, end_ratio: float = TRANSIENT_END_RATIO) -> float | None:
+    """Time constant ``τ`` (s) of the exponential window ``exp(−t/τ)`` a truncated transient record needs,
+    or ``None`` when the record has decayed inside itself (no window needed).
+
+    With ``r`` the tail ratio (``max|x|`` over the last 5 % of the record over ``max|x|``, the largest over
+    the channels) and ``T = n·dt``: ``r ≤ end_ratio`` needs no window; otherwise ``τ = T / ln(r / end_ratio)``,
+    the weakest exponential that brings the end of the record to ``end_ratio`` of its peak.  The window
+    adds damping: every decay rate of the windowed record is raised by ``1/τ`` (a mode's damping ratio by
+    ``1/(τ ω_n)``), so it is the least needed and is reported with the result.
+    """
+    dt = _check_dt(dt)
+    arr = _as_signal(x)
+    cols = arr if arr.ndim == 2 else arr[:, None]
+    r = max(_tail_ratio(cols[:, j]) for j in range(cols.shape[1]))
+    if r <= end_ratio:
+        return None
+    return arr.shape[0] * dt / math.log(r / end_ratio)
+
+
+@dataclass(frozen=True)
+class FourierTransform(_AsDict):
+    """Fourier transform of a transient record (a hammer blow, an impact response): ``|X(f)|``.
+
+    Attributes
+    ----------
+    frequency_hz : ndarray, shape (n_freq,)
+        ``k·df_hz``, 0 … fs/2.
+    magnitude : ndarray, shape (n_freq,) or (n_freq, n_channels)
+        ``|X(f)| = |∫ w(t) x(t) e^{−i2πft} dt|`` in (unit of the signal)·s, by ``dt·DFT`` (no mean removed,
+        not scaled by the record length): a pulse of area ``Q`` shows ``Q`` at 0 Hz whatever the record length.
+    window : str
+        ``"rect"`` (none: the record decays inside itself) or ``"exponential"``.
+    exp_tau_s : float or None
+        Time constant of the exponential window, s.
+    df_hz, record_length_s : float
+        Line spacing ``1/T`` and ``T = n·dt``.
+    n_samples : int
+    tail_ratio : float
+        ``max|x|`` over the last 5 % of the (unwindowed) record over ``max|x|``.
+    convention : str
+        ``"fourier_transform"``.
+    """
+
+    frequency_hz: np.ndarray
+    magnitude: np.ndarray
+    window: str
+    exp_tau_s: float | None
+    df_hz: float
+    record_length_s: float
+    n_samples: int
+    tail_ratio: float
+    convention: str = "fourier_transform"
+
+
+def fourier_transform(x: Any, dt: float, exp_tau_s: float | None | str = "auto") -> FourierTransform:
+    """Fourier transform ``|X(f)|`` of a transient record, (unit of x)·s.
+
+    Parameters
+    ----------
+    x : array_like, shape (n_samples,) or (n_samples, n_channels)
+        The record, starting at (or before) the event; nothing is removed from it.
+    dt : float
+        Sampling interval in s.
+    exp_tau_s : float, None or "auto"
+        Exponential window ``exp(−t/τ)``: ``None`` for none (rect), a time constant in s, or ``"auto"``
+        (:func:`transient_window`: none if the record has decayed, else the weakest one that makes it).
+    """
+    dt = _check_dt(dt)
+    arr = _as_signal(x)
+    n = arr.shape[0]
+    if isinstance(exp_tau_s, str):
+        if exp_tau_s != "auto":
+            raise ValueError(f"exp_tau_s must be a time constant in s, None or 'auto', got {exp_tau_s!r}")
+        exp_tau_s = transient_window(arr, dt)
+    if exp_tau_s is not None and not exp_tau_s > 0:
+        raise ValueError(f"exp_tau_s must be positive, got {exp_tau_s}")
+    w = np.ones(n) if exp_tau_s is None else np.exp(-np.arange(n) * dt / exp_tau_s)
+    cols = arr if arr.ndim == 2 else arr[:, None]
+    return FourierTransform(
+        frequency_hz=np.fft.rfftfreq(n, dt),
+        magnitude=dt * np.abs(np.fft.rfft(arr * _broadcast_window(w, arr), axis=0)),
+        window="rect" if exp_tau_s is None else "exponential",
+        exp_tau_s=None if exp_tau_s is None else float(exp_tau_s),
+        df_hz=1.0 / (n * dt),
+        record_length_s=n * dt,
+        n_samples=n,
+        tail_ratio=max(_tail_ratio(cols[:, j]) for j in range(cols.shape[1])),
+    )
+
+
+def excited_band(frequency_hz: Any, force_magnitude: Any, drop_db: float = 20.0) -> tuple[float, float]:
+    """Band ``(f_low, f_high)`` (Hz) a hammer blow excites: from the first line above 0 Hz up to the last line
+    before the force spectrum first falls ``drop_db`` below its maximum (hammer-testing practice: the FRF
+    is trusted where the force spectrum is within 10-20 dB of its peak; a 2 ms half-sine keeps 20 dB up to
+    about 600 Hz, its first notch being at 750 Hz)."""
+    f = np.asarray(frequency_hz, dtype=float)
+    m = np.asarray(force_magnitude, dtype=float)
+    if f.ndim != 1 or f.shape != m.shape or f.size < 2:
+        raise ValueError("frequency_hz and force_magnitude must be 1-D of equal length >= 2")
+    below = np.flatnonzero(m < m.max() * 10.0 ** (-drop_db / 20.0))
+    below = below[below > 0]
+    last = (below[0] - 1) if below.size else f.size - 1
+    return float(f[1]), float(f[max(last, 1)])
+
+
 def one_sided_power_spectrum(
     x: Any, dt: float, window: str = "rect", detrend: str | None = "mean"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -322,6 +442,11 @@ def one_sided_power_spectrum(
     if n % 2 == 0:
         power[-1] *= 0.5
     return np.fft.rfftfreq(n, dt), power
+
+
+#: Relative size of floating-point round-off in a computed signal (double precision, eps = 2.2e-16, times the
+#: error growth of the sums that produce it): band RMS values below it times the signal's largest value are noise.
+ROUND_OFF = 1e-12
 
 
 def _bin_edges(n_samples: int, dt: float) -> np.ndarray:
@@ -512,6 +637,7 @@ def third_octave_levels(
     window: str = "rect",
     detrend: str | None = "mean",
     min_bins: float = 3.0,
+    round_off: float = ROUND_OFF,
 ) -> ThirdOctaveLevels:
     """One-third-octave band RMS and levels by integrating the one-sided power spectrum.
 
@@ -544,6 +670,10 @@ def third_octave_levels(
     detrend : {"mean", "linear", None}
     min_bins : float
         Minimum number of frequency bins per band.
+    round_off : float
+        A band whose RMS is at most ``round_off`` times the largest ``|x|`` of the record (all channels)
+        holds only floating-point round-off (e.g. the lateral acceleration of a symmetric car on a smooth
+        track, ~1e-16 m/s²): it has no power (RMS 0, level −inf, ``null`` in results).
 
     Returns
     -------
@@ -561,6 +691,7 @@ def third_octave_levels(
     lower, upper = bands.lower_hz[keep], bands.upper_hz[keep]
     band_power = np.maximum(_integrate_bins(_bin_edges(n, dt), power, lower, upper), 0.0)
     rms = np.sqrt(band_power)
+    rms[rms <= round_off * np.abs(arr).max()] = 0.0
     with np.errstate(divide="ignore"):
         level = 20.0 * np.log10(rms / reference)
     total = power.sum(axis=0)
@@ -922,8 +1053,9 @@ class FRFResult(_AsDict):
     df_hz, record_length_s : float
     n_averages : int
     tail_ratio_force, tail_ratio_acceleration : float
-        ``max|·|`` over the last 5 % of the record divided by ``max|·|`` over the whole record: for the
-        transient method both should be small (≲ 1 %) — the signals must decay inside the record.
+        ``max|·|`` over the last 5 % of the record divided by ``max|·|`` over the whole record (transient
+        method: of the windowed records): both should be small (≲ 1 %) — the signals must decay inside the
+        record, or the exponential window must make them.
     """
 
     frequency_hz: np.ndarray
@@ -947,12 +1079,6 @@ class FRFResult(_AsDict):
         out["h_real"] = _jsonable(self.h.real)
         out["h_imag"] = _jsonable(self.h.imag)
         return out
-
-
-def _tail_ratio(x: np.ndarray) -> float:
-    peak = np.abs(x).max()
-    n_tail = max(1, int(round(0.05 * x.shape[0])))
-    return float(np.abs(x[-n_tail:]).max() / peak) if peak > 0 else 0.0
 
 
 def frf_accelerance(
@@ -1021,6 +1147,7 @@ def frf_accelerance(
         if n_fft < n:
             raise ValueError(f"n_fft = {n_fft} is shorter than the record ({n} samples)")
         ww = _broadcast_window(w, f_arr)
+        tails = (_tail_ratio(f_arr * ww), _tail_ratio(a_arr * ww))  # of the records as analysed
         F = np.fft.rfft(f_arr * ww, n=n_fft, axis=0)
         A = np.fft.rfft(a_arr * ww, n=n_fft, axis=0)
         g_fa, g_ff = np.conj(F) * A, np.abs(F) ** 2
@@ -1156,19 +1283,31 @@ class SignalSpectra:
     ----------
     unit : str
         Unit of the signal.
-    spectrum : AmplitudeSpectrum
-        Full amplitude spectrum, ``amplitude`` of shape (n_freq, n_channels).
+    spectrum : AmplitudeSpectrum or FourierTransform
+        Full amplitude spectrum (stationary records), or the Fourier transform of a transient record,
+        values of shape (n_freq, n_channels) (:attr:`values`, in :attr:`spectrum_unit`).
     third_octave : ThirdOctaveLevels
         Band levels, ``level_db`` of shape (n_bands, n_channels), dB re ``third_octave.reference``.
     peak_hz, peak_amplitude : ndarray, shape (n_channels,)
-        Frequency (Hz) and amplitude (signal unit) of the largest spectral line above DC.
+        Frequency (Hz) and value of the largest spectral line: above DC for an amplitude spectrum (the mean
+        is removed), any line for a Fourier transform (a force pulse peaks at 0 Hz, its area).
     """
 
     unit: str
-    spectrum: AmplitudeSpectrum
+    spectrum: AmplitudeSpectrum | FourierTransform
     third_octave: ThirdOctaveLevels
     peak_hz: np.ndarray
     peak_amplitude: np.ndarray
+
+    @property
+    def values(self) -> np.ndarray:
+        """The spectrum's values, (n_freq, n_channels): amplitudes (unit) or ``|X(f)|`` (unit·s)."""
+        sp = self.spectrum
+        return sp.amplitude if isinstance(sp, AmplitudeSpectrum) else sp.magnitude
+
+    @property
+    def spectrum_unit(self) -> str:
+        return self.unit if isinstance(self.spectrum, AmplitudeSpectrum) else f"{self.unit}*s"
 
     def channel_summaries(self, channels: list[str]) -> dict[str, dict[str, dict[str, Any]]]:
         """Small JSON-ready blocks per channel: ``{"spectrum": {ch: {...}}, "third_octave": {ch: {...}}}``.
@@ -1178,8 +1317,9 @@ class SignalSpectra:
         ``"above_nyquist"``) to the nominal frequencies of the bands the record cannot resolve.
         """
         sp, to = self.spectrum, self.third_octave
-        if len(channels) != sp.amplitude.shape[1]:
-            raise ValueError(f"{len(channels)} channel names for {sp.amplitude.shape[1]} channels")
+        if len(channels) != self.values.shape[1]:
+            raise ValueError(f"{len(channels)} channel names for {self.values.shape[1]} channels")
+        transient = isinstance(sp, FourierTransform)
         ref = to.reference
         label = f"dB re {ref:g} {self.unit}"
         nominal = [float(v) for v in to.nominal_hz]
@@ -1190,7 +1330,10 @@ class SignalSpectra:
         spectrum, third = {}, {}
         for j, ch in enumerate(channels):
             spectrum[ch] = {
+                "convention": sp.convention if transient else "amplitude",
+                "unit": self.spectrum_unit,
                 "window": sp.window,
+                "exp_tau_s": _sig(sp.exp_tau_s) if transient and sp.exp_tau_s is not None else None,
                 "df_hz": _sig(sp.df_hz),
                 "peak_hz": _sig(float(self.peak_hz[j])),
                 "peak_amplitude": _sig(float(self.peak_amplitude[j])),
@@ -1216,8 +1359,10 @@ def signal_summary(
     f_min: float = 1.0,
     f_max: float = 1000.0,
     window: str = "hann",
+    transient: bool = False,
 ) -> SignalSpectra:
-    """Amplitude spectrum, its peak, and one-third-octave levels of every channel of a signal.
+    """Amplitude spectrum (or, for a transient record, Fourier transform), its peak, and one-third-octave
+    levels of every channel of a signal.
 
     Parameters
     ----------
@@ -1235,6 +1380,11 @@ def signal_summary(
         :func:`third_octave_levels`).
     window : {"hann", "rect"}
         Window of the amplitude spectrum (the band levels always use the Parseval-exact rect window).
+    transient : bool
+        The record is a transient (a hammer test's force and response): its spectrum is the Fourier
+        transform ``|X(f)|`` (:func:`fourier_transform`, no window, or the exponential window of
+        :func:`transient_window` when the record is truncated) instead of a windowed amplitude spectrum,
+        whose Hann window would all but erase a blow at t = 0.
 
     Returns
     -------
@@ -1244,12 +1394,14 @@ def signal_summary(
     if arr.ndim == 1:
         arr = arr[:, None]
     ref = level_reference(unit) if reference is None else float(reference)
-    spec = amplitude_spectrum(arr, dt, window=window)
-    amp = spec.amplitude
-    if amp.shape[0] > 1:
-        k = 1 + np.argmax(amp[1:], axis=0)
+    if transient:
+        spec = fourier_transform(arr, dt)
+        amp = spec.magnitude
+        k = np.argmax(amp, axis=0)
     else:
-        k = np.zeros(amp.shape[1], dtype=int)
+        spec = amplitude_spectrum(arr, dt, window=window)
+        amp = spec.amplitude
+        k = 1 + np.argmax(amp[1:], axis=0) if amp.shape[0] > 1 else np.zeros(amp.shape[1], dtype=int)
     peak_hz = spec.frequency_hz[k]
     peak_amp = amp[k, np.arange(amp.shape[1])]
     levels = third_octave_levels(arr, dt, reference=ref, f_min=f_min, f_max=f_max)

@@ -304,11 +304,13 @@ def _signals(
     f_min: float = 1.0,
     f_max: float = 1000.0,
     prefix: str = "",
+    transient: bool = False,
 ) -> dict[str, Any]:
     """JSON summaries of the signals (statistics, spectrum peak, one-third-octave levels per channel).
 
-    Their data go into ``arrays`` channel-major, (n_channels, n_samples); the full amplitude spectra as
-    ``<name>_spectrum``, (n_channels, n_freq), over the shared ``spectrum_frequency_hz``.
+    Their data go into ``arrays`` channel-major, (n_channels, n_samples); the full spectra as
+    ``<name>_spectrum``, (n_channels, n_freq), over the shared ``spectrum_frequency_hz``: amplitude spectra,
+    or for ``transient`` records (hammer tests) Fourier transforms (each block names its convention).
     """
     out = {}
     for name, sig in signals.items():
@@ -316,9 +318,9 @@ def _signals(
         data = np.ascontiguousarray(raw.T)
         stored = prefix + name
         arrays[stored] = data
-        spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max)
+        spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max, transient=transient)
         arrays.setdefault(SPECTRUM_FREQUENCY_ARRAY, np.asarray(spectra.spectrum.frequency_hz, dtype=float))
-        arrays[spectrum_array_name(stored)] = np.ascontiguousarray(spectra.spectrum.amplitude.T)
+        arrays[spectrum_array_name(stored)] = np.ascontiguousarray(spectra.values.T)
         out[name] = {
             "unit": sig.unit,
             "channels": list(sig.channels),
@@ -499,7 +501,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
         progress=progress,
     )
     arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
-    signals = _signals(r.signals, arrays, request.record_every * request.time_step)
+    signals = _signals(r.signals, arrays, request.record_every * request.time_step, transient=True)
     labels = list(r.frf)
     freq = np.asarray(r.frf[labels[0]]["frequency_hz"], dtype=float)
     arrays["frf_frequency_hz"] = freq
@@ -514,6 +516,9 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
             "magnitude": arrays["frf_magnitude"][j, keep].tolist(),
             "phase_rad": arrays["frf_phase_rad"][j, keep].tolist(),
             "decimation": step,
+            "window": r.frf[label]["window"],
+            "exp_tau_s": r.frf[label]["exp_tau_s"],
+            "excited_band_hz": list(r.frf[label]["excited_band_hz"]),
         }
         for j, label in enumerate(labels)
     }
@@ -530,6 +535,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
             "displacement": "m (z positive down)",
             "acceleration": "m/s^2",
             "frf": "accelerance, m/s^2 per N",
+            "spectrum": "Fourier transform |X(f)| of each record, signal unit × s",
         },  # fmt: skip
         "solver_version": __version__,
     }

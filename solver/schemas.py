@@ -951,10 +951,22 @@ class Stats(BaseModel):
 
 
 class ChannelSpectrum(BaseModel):
-    window: str = Field(..., description="Window of the amplitude spectrum ('hann', mean removed)")
+    convention: Literal["amplitude", "fourier_transform"] = Field(
+        "amplitude",
+        description="'amplitude': one-sided amplitude spectrum of a stationary record (a sine of amplitude A "
+        "shows A; Hann window, mean removed); 'fourier_transform': |X(f)| = |∫ x(t) e^(-i2πft) dt| of a "
+        "transient record (hammer tests), in the signal unit × s",
+    )
+    unit: str | None = Field(None, description="Unit of the spectrum values, e.g. 'm/s^2' or 'N*s'")
+    window: str = Field(..., description="'hann' (amplitude), 'rect' (no window) or 'exponential' (transient)")
+    exp_tau_s: float | None = Field(
+        None, description="Time constant τ of the exponential window exp(-t/τ), s (adds 1/τ to every decay rate)"
+    )
     df_hz: float = Field(..., description="Frequency-line spacing 1/T, Hz")
-    peak_hz: float = Field(..., description="Frequency of the largest line above DC, Hz")
-    peak_amplitude: float = Field(..., description="Its amplitude (a sine of amplitude A shows A), signal unit")
+    peak_hz: float = Field(
+        ..., description="Frequency of the largest line (above DC for 'amplitude'; any line for a transient), Hz"
+    )
+    peak_amplitude: float = Field(..., description="Its value, in 'unit'")
 
 
 class ThirdOctaveBlock(BaseModel):
@@ -1066,6 +1078,15 @@ class FRFSummary(BaseModel):
     magnitude: list[float] = Field(..., description="|acceleration / force|, m/s²/N")
     phase_rad: list[float]
     decimation: int = Field(..., description="Every n-th frequency line of the full FRF (stored as arrays)")
+    window: str = Field(
+        "rect", description="'rect' (records decayed: no window) or 'exponential' (on force and response alike)"
+    )
+    exp_tau_s: float | None = Field(
+        None, description="Exponential window time constant τ, s: every mode's decay rate is raised by 1/τ"
+    )
+    excited_band_hz: list[float] | None = Field(
+        None, description="[f_low, f_high]: where the hammer's force spectrum lies within 20 dB of its peak, Hz"
+    )
 
 
 class ImpactTestResult(BaseModel):

@@ -86,3 +86,93 @@ def test_pulses_and_bad_input():
         SampledForce([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="outside the slab"):
         hammer_test(FloatingSlabTrack(n_slabs=1), (10.0, 1.0), duration=0.01)
+
+
+# ------------------------------------------------------------------ spectra of the transient records
+
+
+def half_sine_transform(f: np.ndarray, peak: float, duration: float) -> np.ndarray:
+    """|F(f)| of ``F(t) = P sin(a t)`` on ``0 ≤ t ≤ T`` (``a = π/T``), derived by hand:
+
+    ``∫₀ᵀ P sin(at) e^{−iωt} dt = P a (1 + e^{−iωT}) / (a² − ω²)``, so ``|F| = 2Pa |cos(ωT/2)| / |a² − ω²|``:
+    ``2PT/π`` at 0 Hz, ``PT/2`` at ω = a (the removable 0/0, f = 1/(2T)), first notch at f = 3/(2T).
+    """
+    w, a = 2 * np.pi * np.asarray(f, dtype=float), np.pi / duration
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = 2 * peak * a * np.abs(np.cos(w * duration / 2)) / np.abs(a**2 - w**2)
+    return np.where(np.isclose(w, a), peak * duration / 2, F)
+
+
+def test_fourier_transform_of_a_sampled_half_sine_is_the_exact_one():
+    from solver.postprocess import fourier_transform
+
+    P, T = 5e3, 2e-3
+    errors = []
+    for dt in (1e-4, 2e-5):
+        t = np.arange(int(round(0.5 / dt))) * dt
+        ft = fourier_transform(np.array([HalfSine(P, T)(s) for s in t]), dt)
+        below = ft.frequency_hz < 1.5 / T  # every line below the first notch (750 Hz)
+        exact = half_sine_transform(ft.frequency_hz[below], P, T)
+        errors.append(np.abs(ft.magnitude[below] / exact - 1).max())
+        assert ft.window == "rect" and ft.convention == "fourier_transform"
+    assert errors[1] < 1e-3  # 100 samples per pulse: 0.07 %
+    assert errors[0] / errors[1] == pytest.approx(25, rel=0.1)  # second order in dt: the sampling, nothing else
+
+
+def test_impact_result_states_the_fourier_transforms_and_their_peaks():
+    """Default request (2 ms, 5 kN half-sine on the bare slab): the force spectrum is its Fourier transform in
+    N·s (the Hann-windowed amplitude spectrum read 3.6e-5 N at 100 Hz, peak 'at 0.5 Hz'), and the slab
+    acceleration's transform peaks where |H(f)|·|F(f)| of the exact accelerance does."""
+    from solver.scenarios import run_with_series
+
+    res, arr = run_with_series("impact_test", {"track": {"n_slabs": 1}, "duration": 1.0})
+    f = arr["spectrum_frequency_hz"]
+    force = res["signals"]["hammer_force"]["spectrum"]["force"]
+    assert force["convention"] == "fourier_transform" and force["unit"] == "N*s" and force["window"] == "rect"
+    assert force["peak_hz"] == 0.0 and force["peak_amplitude"] == pytest.approx(2 * 5e3 * 2e-3 / np.pi, rel=0.01)
+    below = (f > 0) & (f <= 600.0)  # 20 samples per pulse: within 1 % up to 0.8 of the first notch
+    exact = half_sine_transform(f[below], 5e3, 2e-3)
+    np.testing.assert_allclose(arr["hammer_force_spectrum"][0, below], exact, rtol=0.01)
+    assert arr["hammer_force_spectrum"][0, np.argmin(np.abs(f - 100))] == pytest.approx(6.13, rel=0.01)
+
+    label = next(iter(res["frf"]))
+    acc = res["signals"]["slab_acceleration"]["spectrum"][label]
+    assert acc["unit"] == "m/s^2*s" and acc["convention"] == "fourier_transform"
+    tm = TrackModel(FloatingSlabTrack(n_slabs=1))
+    grid = f[(f > 1) & (f < 1000)]
+    point = np.array([res["model"]["point"]])
+    truth = np.abs(bare_slab_accelerance(tm, point, point, grid)[:, 0]) * half_sine_transform(grid, 5e3, 2e-3)
+    assert acc["peak_hz"] == pytest.approx(grid[np.argmax(truth)], rel=0.01)  # 485 Hz; the Hann route said 25 Hz
+    assert acc["peak_amplitude"] == pytest.approx(truth.max(), rel=0.05)
+    # the FRF names its treatment and the band the blow excited (force within 20 dB of its peak)
+    assert res["frf"][label]["window"] == "rect" and res["frf"][label]["exp_tau_s"] is None
+    lo, hi = res["frf"][label]["excited_band_hz"]
+    dense = np.linspace(1.0, 749.0, 74801)
+    crossing = dense[np.argmax(half_sine_transform(dense, 5e3, 2e-3) < 0.1 * 2 * 5e3 * 2e-3 / np.pi)]  # 636 Hz
+    assert lo == pytest.approx(f[1]) and hi == pytest.approx(crossing, abs=3 * f[1])
+
+
+def test_truncated_response_gets_an_exponential_window_and_h1_stays_exact():
+    """A record cut before the response decays: both records get ``exp(−t/τ)``, the weakest window that brings
+    the response's end to 1 % of its peak; H1 of the windowed records is then exactly the accelerance at
+    the complex frequency s = 1/τ + iω (every decay rate raised by 1/τ), which the direct solve gives."""
+    slab, springs = Slab(damping_ratio=0.002), SpringParameters(vertical_damping=500.0)  # light damping
+    tm = TrackModel(FloatingSlabTrack(slab=slab, springs=springs, n_slabs=1))
+    point = (4.53, 0.825)
+    r = hammer_test(tm, point, pulse=HalfSine(5e3, 2e-3), duration=0.5)
+    frf = r.frf["p1(4.530,0.825)"]
+    acc = r.signals["slab_acceleration"].data[:, 0]
+    tail = np.abs(acc[-len(acc) // 20 :]).max() / np.abs(acc).max()
+    assert tail > 0.05  # truncated: unwindowed, the transient FRF would smear the resonances
+    tau = frf["exp_tau_s"]
+    assert frf["window"] == "exponential" and tau == pytest.approx(len(acc) * 1e-4 / np.log(tail / 0.01))
+    f = frf["frequency_hz"]
+    band = (f > 5) & (f < 150)
+    shape = tm.modes.shapes_at(np.array([point]), tm.slab_modes)[0]
+    sp = tm.track.springs
+    phi = tm.phi_springs
+    K = np.diag(tm.slab_omega**2) + sp.vertical_stiffness * phi.T @ phi
+    C = np.diag(2 * tm.damping_ratio * tm.slab_omega) + sp.vertical_damping * phi.T @ phi
+    s = 1 / tau + 2j * np.pi * f[band]
+    exact = np.array([sk**2 * shape @ np.linalg.solve(K + sk * C + sk**2 * np.eye(len(K)), shape) for sk in s])
+    np.testing.assert_allclose(frf["magnitude"][band], np.abs(exact), rtol=0.03, atol=0.01 * np.abs(exact).max())

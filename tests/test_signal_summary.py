@@ -21,7 +21,15 @@ def test_a_sine_lands_in_its_band_with_its_level_and_peak():
     s = signal_summary(x, dt, "m/s^2")
     blocks = s.channel_summaries(["a", "b"])
     sp, to = blocks["spectrum"]["a"], blocks["third_octave"]["a"]
-    assert sp == {"window": "hann", "df_hz": 0.125, "peak_hz": 40.0, "peak_amplitude": pytest.approx(amp, rel=1e-6)}
+    assert sp == {
+        "convention": "amplitude",
+        "unit": "m/s^2",
+        "window": "hann",
+        "exp_tau_s": None,
+        "df_hz": 0.125,
+        "peak_hz": 40.0,
+        "peak_amplitude": pytest.approx(amp, rel=1e-6),
+    }
     assert blocks["spectrum"]["b"]["peak_hz"] == 100.0
     assert to["reference"] == 1e-6 and to["reference_unit"] == "m/s^2" and to["level"] == "dB re 1e-06 m/s^2"
     levels = dict(zip(to["nominal_hz"], to["level_db"], strict=True))
@@ -98,3 +106,18 @@ def test_signals_other_than_accelerations_have_no_weighted_block():
 
     result, _ = run_with_series("signal_analysis", SCENARIOS["signal_analysis"].request_model.model_validate(request))
     assert next(iter(result["signals"].values())).get("weighted") is None
+
+
+def test_round_off_is_no_power_but_a_small_real_signal_keeps_its_level():
+    """The lateral car-body acceleration of a symmetric car on a smooth track is pure round-off (~1e-16 m/s²
+    beside a 0.02 m/s² vertical channel): its bands are "no power" (null), not -200 dB.  A component 1e-9
+    of the largest value (180 dB down, far above round-off) keeps its level."""
+    dt, n = 1e-3, 4000
+    t = np.arange(n) * dt
+    rng = np.random.default_rng(0)
+    vertical = 0.02 * np.sin(2 * np.pi * 40.0 * t)
+    x = np.column_stack([vertical, 1e-16 * rng.standard_normal(n), 2e-11 * np.sin(2 * np.pi * 40.0 * t)])
+    third = signal_summary(x, dt, "m/s^2").channel_summaries(["vertical", "lateral", "small"])["third_octave"]
+    assert third["lateral"]["level_db"] and all(v is None for v in third["lateral"]["level_db"])
+    levels = dict(zip(third["small"]["nominal_hz"], third["small"]["level_db"], strict=True))
+    assert levels[40.0] == pytest.approx(20 * math.log10(2e-11 / math.sqrt(2) / 1e-6), abs=0.01)

@@ -77,15 +77,17 @@ def read_signal(
     response_class=Response,
     responses={
         200: {"content": {"image/png": {}, "image/svg+xml": {}}, "description": "The figure"},
-        404: {"model": ErrorOut, "description": "Unknown job, no result, unknown signal/channel, no mode shapes"},
+        404: {"model": ErrorOut, "description": "Unknown job, no result, unknown signal/channel, no mode shapes/FRF"},
         422: {"model": ErrorOut, "description": "Bad file name or parameters"},
     },
-    summary="A figure of the stored result: <signal>.png|svg (time, spectrum, third_octave) or mode_shapes",
+    summary="A figure of the stored result: <signal>.png|svg (time, spectrum, third_octave), mode_shapes or frf",
     description=(
         "`<signal>.png` or `.svg` with `kind=time` (time history), `spectrum` (amplitude spectrum) or "
         "`third_octave` (one-third-octave band levels, reference in the axis label). For modal-analysis jobs "
         "`mode_shapes.png|svg` draws the first `modes` flexural mode shapes from the result's grid (404 when "
-        "the job was submitted without `mode_shape_grid`). Rendered from stored data only."
+        "the job was submitted without `mode_shape_grid`). For impact tests `frf.png|svg` draws the accelerance "
+        "magnitude and phase over the band the hammer excited (404 for jobs without an FRF). "
+        "Rendered from stored data only."
     ),
 )
 def read_plot(
@@ -109,6 +111,8 @@ def read_plot(
     try:
         if name == "mode_shapes" and job.kind == "modal_analysis":
             image = plot_service.mode_shape_plot(session, job, fmt, theory, modes, width or 900, height or 600)
+        elif name == "frf":
+            image = plot_service.frf_plot(session, job, fmt, width or 900, height or 600)
         else:
             image = plot_service.signal_plot(
                 session, job, name, kind, fmt, channel, width or 800, height or 450, theory=theory

@@ -92,7 +92,10 @@ def signal_plot(
             raise NotFound(f"job {job.id} has no stored spectrum of {name!r}")
         nf = freq.size
         amps = [array_service.read_array(session, job.id, array, r * nf, (r + 1) * nf) for r in rows]
-        window = next(iter(info["spectrum"].values()))["window"]
+        block = next(iter(info["spectrum"].values()))
+        window = block["window"]
+        transient = block.get("convention") == "fourier_transform"
+        what = "Fourier transform |X(f)|" if transient else "amplitude spectrum"
         with _LOCK:
             fig = _figure(width, height)
             ax = fig.add_subplot()
@@ -100,8 +103,8 @@ def signal_plot(
                 ax.plot(freq[1:], np.maximum(amp[1:], np.finfo(float).tiny), lw=0.8, label=ch)
             ax.set_yscale("log")
             ax.set_xlabel("frequency [Hz]")
-            ax.set_ylabel(f"amplitude [{unit}]")
-            ax.set_title(f"{title}: amplitude spectrum ({window} window)")
+            ax.set_ylabel(f"{'|X(f)|' if transient else 'amplitude'} [{block.get('unit') or unit}]")
+            ax.set_title(f"{title}: {what} ({window} window)")
             ax.grid(True, which="both", alpha=0.3)
             _legend(ax, len(channels))
             fig.tight_layout()
@@ -127,6 +130,53 @@ def signal_plot(
         if finite:
             ax.set_ylim(min(finite) - 10, max(finite) + 5)
         _legend(ax, len(channels))
+        fig.tight_layout()
+        return _render(fig, fmt)
+
+
+def frf_plot(session: Session, job: Job, fmt: PlotFormat, width: int = 900, height: int = 600) -> bytes:
+    """Magnitude (log) and phase of the stored full accelerance FRFs of an impact test, over the band the
+    hammer excited (``frf.<point>.excited_band_hz``; 0 Hz, where the accelerance vanishes, left out)."""
+    result = result_or_404(session, job)
+    frf = result.get("frf")
+    if not isinstance(frf, dict) or not frf:
+        raise NotFound(f"job {job.id} is a {job.kind} job without an FRF: FRFs exist for impact_test jobs")
+    freq = array_service.read_array(session, job.id, "frf_frequency_hz")
+    if freq is None:
+        raise NotFound(f"job {job.id} has no stored FRF arrays")
+    nf = freq.size
+    labels = list(frf)
+    lo, hi = frf[labels[0]].get("excited_band_hz") or (float(freq[1]) if nf > 1 else 0.0, float(freq[-1]))
+    keep = (freq > 0) & (freq >= lo) & (freq <= hi)
+    if not keep.any():
+        raise NotFound(f"job {job.id}: no FRF line in the excited band {lo:g}-{hi:g} Hz")
+    curves = []
+    for j, label in enumerate(labels):
+        mag = array_service.read_array(session, job.id, "frf_magnitude", j * nf, (j + 1) * nf)
+        phase = array_service.read_array(session, job.id, "frf_phase_rad", j * nf, (j + 1) * nf)
+        if mag is None or phase is None:
+            raise NotFound(f"job {job.id} has no stored FRF arrays")
+        curves.append((label, mag[keep], phase[keep]))
+    window = frf[labels[0]].get("window", "rect")
+    tau = frf[labels[0]].get("exp_tau_s")
+    note = f"exponential window, τ = {tau:.3g} s" if window == "exponential" and tau else "no window"
+    with _LOCK:
+        fig = _figure(width, height)
+        ax_m, ax_p = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+        for label, mag, phase in curves:
+            ax_m.plot(freq[keep], mag, lw=0.9, label=label)
+            ax_p.plot(freq[keep], phase, lw=0.9, label=label)
+        ax_m.set_yscale("log")
+        positive = np.concatenate([m[m > 0] for _, m, _ in curves])
+        if positive.size:
+            ax_m.set_ylim(positive.min() / 2, positive.max() * 2)
+        ax_m.set_ylabel("|A| [m/s² per N]")
+        ax_m.set_title(f"accelerance (H1, {note}), {lo:.3g}-{hi:.4g} Hz excited — job {job.id[:8]}")
+        ax_p.set_ylabel("phase [rad]")
+        ax_p.set_xlabel("frequency [Hz]")
+        for ax in (ax_m, ax_p):
+            ax.grid(True, which="both", alpha=0.3)
+        _legend(ax_m, len(curves))
         fig.tight_layout()
         return _render(fig, fmt)
 

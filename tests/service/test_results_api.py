@@ -17,11 +17,12 @@ from .conftest import SHORT_SIMULATION, make_client, reset_settings, run_cli, ru
 
 SHORT = SHORT_SIMULATION
 MODAL = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 21, "ny": 9}}
+IMPACT = {"track": {"n_slabs": 1, "slab_cutoff_hz": 300}, "duration": 0.2}
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
-    """One client, one finished simulation and two modal analyses (with and without a grid) for the module."""
+    """One client, one finished simulation, two modal analyses (with and without a grid) and an impact test."""
     tmp = tmp_path_factory.mktemp("results")
     with pytest.MonkeyPatch.context() as mp:
         for k in ("CVFST_DATABASE_URL", "CVFST_BROKER_URL", "CVFST_MAX_JOB_SECONDS"):
@@ -34,6 +35,7 @@ def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
                 ("sim", "/v1/simulations", SHORT),
                 ("modal", "/v1/modal-analyses", MODAL),
                 ("modal_nogrid", "/v1/modal-analyses", {**MODAL, "mode_shape_grid": None}),
+                ("impact", "/v1/impact-tests", IMPACT),
             ):
                 ids[name] = client.post(path, json=body).json()["id"]
                 assert run_in_process(ids[name]) == "succeeded"
@@ -229,3 +231,25 @@ def test_a_result_stored_before_spectra_existed_still_serves_series_and_says_why
     for kind in ("spectrum", "third_octave"):
         r = c.get(f"/v1/jobs/{job}/plots/spring_force.png", params={"kind": kind})
         assert r.status_code == 404 and "resubmit" in r.json()["detail"]
+
+
+def test_frf_plot_of_an_impact_test_and_404_without_an_frf(env):
+    c, ids = env["client"], env["ids"]
+    r = c.get(f"/v1/jobs/{ids['impact']}/plots/frf.png", params={"width": 700, "height": 500})
+    assert r.status_code == 200 and r.headers["content-type"] == "image/png", r.text
+    with Image.open(io.BytesIO(r.content)) as img:
+        assert img.size == (700, 500)
+    svg = c.get(f"/v1/jobs/{ids['impact']}/plots/frf.svg")
+    assert svg.status_code == 200 and ET.fromstring(svg.content).tag.endswith("svg")
+    for job in (ids["sim"], ids["modal"]):
+        r = c.get(f"/v1/jobs/{job}/plots/frf.png")
+        assert r.status_code == 404 and "FRF" in r.json()["detail"]
+    # the band drawn: what the hammer excited, never the 0 Hz line (where the accelerance is 0)
+    result = c.get(f"/v1/jobs/{ids['impact']}/result").json()
+    (frf,) = result["frf"].values()
+    lo, hi = frf["excited_band_hz"]
+    assert 0 < lo < hi < 750 and frf["window"] in ("rect", "exponential")
+    spectrum = result["signals"]["hammer_force"]["spectrum"]["force"]
+    assert spectrum["convention"] == "fourier_transform" and spectrum["unit"] == "N*s"
+    r = c.get(f"/v1/jobs/{ids['impact']}/plots/hammer_force.svg", params={"kind": "spectrum"})
+    assert r.status_code == 200 and b"Fourier transform" in r.content
