@@ -74,11 +74,17 @@ def _no_progress(fraction: float, message: str) -> None:
     return None
 
 
+#: Rigid-body motion of a mode by its dominant beam-function pair (m, n): 1 the translation, 2 the rotation
+#: function, m along the track (x), n across it (y).
+RIGID_LABELS = {(1, 1): "heave", (2, 1): "pitch", (1, 2): "roll"}
+
+
 def _mode_infos(modes: PlateModes, indices: np.ndarray, kind: str) -> list[dict[str, Any]]:
     omega = modes.omega_parameter
     return [
         {
             "order": k + 1,
+            "label": RIGID_LABELS.get(tuple(int(v) for v in modes.dominant_terms[i])) if kind == "rigid" else None,
             "frequency_hz": float(modes.frequencies_hz[i]),
             "omega": float(omega[i]),
             "dominant_terms": [int(v) for v in modes.dominant_terms[i]],
@@ -383,9 +389,17 @@ def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, 
         "rms_z_right_m": float(np.sqrt(np.mean(irr.z_right**2))),
         "rms_y_left_m": float(np.sqrt(np.mean(irr.y_left**2))),
         "rms_y_right_m": float(np.sqrt(np.mean(irr.y_right**2))),
-        "note": "before the run the profile is zeroed up to the rear wheelset and faded in over 5 m",
     }
     return irr, info
+
+
+def _fade_in_note(model: dict[str, Any]) -> str:
+    """What ``simulate`` did to the irregularity before the run, from the numbers it reports."""
+    fade = model["irregularity_fade_in"]
+    return (
+        f"before the run the profile is zeroed up to the leading wheelset's start (x = {fade['zero_before_m']:.2f} m) "
+        f"and faded in over {fade['ramp_length_m']:g} m (half-cosine), so every wheel starts on a smooth track"
+    )
 
 
 @single_threaded_blas
@@ -450,6 +464,8 @@ def run_simulation_with_series(request: SimulationRequest, progress: Progress = 
             "timing": timing,
         }
     first = runs[theories[0]]
+    if irr_info["type"] != "none":
+        irr_info["note"] = _fade_in_note(first["model"])
     if len(theories) == 1:
         first["timing"]["wall_s"] = time.perf_counter() - t0
     else:

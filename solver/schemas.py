@@ -234,6 +234,9 @@ class ModalAnalysisRequest(_Strict):
 
 class ModeInfo(BaseModel):
     order: int = Field(..., description="1-based position among the reported modes of its kind")
+    label: Literal["heave", "pitch", "roll"] | None = Field(
+        None, description="Rigid modes: the rigid-body motion (from the dominant terms); null for flexural modes"
+    )
     frequency_hz: float = Field(..., description="Natural frequency, Hz")
     omega: float = Field(..., description="Non-dimensional frequency Ω = ω W²/π² sqrt(ρh/D) (paper Eq. 38)")
     dominant_terms: tuple[int, int] = Field(
@@ -266,7 +269,8 @@ class TheoryResult(BaseModel):
     damping_ratio: float = Field(..., description="Modal damping ratio ζ carried by every mode")
     rigid_frequencies_hz: list[float] = Field(
         ...,
-        description="Heave, pitch, roll (zero for a free slab; on springs the floating-slab frequencies), Hz",
+        description="The three rigid-body modes sorted by frequency (which is which: rigid_modes[i].label); zero "
+        "for a free slab, on springs the floating-slab frequencies, Hz",
     )
     floating_slab_frequency_hz: float = Field(
         ...,

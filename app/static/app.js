@@ -984,12 +984,12 @@ function renderModal(box, job, result) {
   let view = "contour";
   const modeOptions = () => {
     const r = result.results[$("#ms-theory").value];
-    const rigidNames = ["heave", "pitch", "roll"];
     const nShapes = r.mode_shapes.w.length;
     const nr = r.rigid_modes.length;
     const prev = $("#ms-mode").value;
     $("#ms-mode").innerHTML = Array.from({ length: nShapes }, (_, i) => {
-      if (i < nr) return `<option value="${i}">rigid ${rigidNames[i] || i + 1} · ${num(r.rigid_modes[i].frequency_hz)} Hz</option>`;
+      // Rigid modes are sorted by frequency: their label (heave / pitch / roll) comes with the result.
+      if (i < nr) return `<option value="${i}">rigid ${r.rigid_modes[i].label || i + 1} · ${num(r.rigid_modes[i].frequency_hz)} Hz</option>`;
       const m = r.modes[i - nr];
       return `<option value="${i}">mode ${m.order} (${m.dominant_terms.join(",")}) · ${num(m.frequency_hz, 5)} Hz</option>`;
     }).join("");
@@ -1001,7 +1001,7 @@ function renderModal(box, job, result) {
     const ms = r.mode_shapes;
     const i = Number($("#ms-mode").value);
     const nr = r.rigid_modes.length;
-    const label = i < nr ? `rigid mode ${i + 1}` : `mode ${i - nr + 1} (${r.modes[i - nr].dominant_terms.join(", ")}), ${num(r.modes[i - nr].frequency_hz, 5)} Hz`;
+    const label = i < nr ? `rigid mode ${i + 1}${r.rigid_modes[i].label ? ` (${r.rigid_modes[i].label})` : ""}` : `mode ${i - nr + 1} (${r.modes[i - nr].dominant_terms.join(", ")}), ${num(r.modes[i - nr].frequency_hz, 5)} Hz`;
     const title = `${THEORY_LABEL[t] || t}: ${label} — deflection w`;
     const L = ms.x[ms.x.length - 1] - ms.x[0];
     const W = ms.y[ms.y.length - 1] - ms.y[0];
@@ -1149,10 +1149,13 @@ function renderDynamic(box, job, result, token) {
         line: { color: P.COLORS[run.theory] || "#1f5fa8", width: 1.2, dash: run.top ? "solid" : "dot" } });
     }
     if (!alive(token)) return;
-    const unit = result.signals[name].unit;
+    // Impact tests store Fourier transforms |X(f)| (unit·s), other records amplitude spectra: the block says which.
+    const block = result.signals[name].spectrum[ch] || {};
+    const transient = block.convention === "fourier_transform";
+    const unit = block.unit || result.signals[name].unit;
     const log = $("#spec-log").checked;
-    await P.draw($("#plot-spectrum"), traces, P.layout(`Amplitude spectrum — ${ch}`, P.axis("Frequency f", "Hz"),
-      P.axis("Amplitude", unit, log ? { type: "log", exponentformat: "power", dtick: 1 } : {})));
+    await P.draw($("#plot-spectrum"), traces, P.layout(`${transient ? "Fourier transform" : "Amplitude spectrum"} — ${ch}`, P.axis("Frequency f", "Hz"),
+      P.axis(transient ? "|X(f)|" : "Amplitude", unit, log ? { type: "log", exponentformat: "power", dtick: 1 } : {})));
   };
   const drawThird = async () => {
     const name = $("#sig-name").value;
@@ -1230,9 +1233,17 @@ function renderDynamic(box, job, result, token) {
 function renderFrf(result) {
   const entries = Object.entries(result.frf);
   const unit = (result.units && result.units.frf) || "";
-  const mag = entries.map(([pt, f], i) => ({ x: f.frequency_hz, y: f.magnitude, name: pt, type: "scatter", mode: "lines", line: { color: P.colour(i), width: 1.5 } }));
-  const ph = entries.map(([pt, f], i) => ({ x: f.frequency_hz, y: f.phase_rad, name: pt, type: "scatter", mode: "lines", line: { color: P.colour(i), width: 1.5 } }));
-  P.draw($("#plot-frf"), mag, P.layout("Accelerance magnitude", P.axis("Frequency f", "Hz"), P.axis("|A|", unit.replace(/^accelerance, /, ""), { type: "log", exponentformat: "power", dtick: 1 })));
+  // Only the band the hammer excited, never 0 Hz (where the accelerance is 0 and a log axis would span 20 decades).
+  const inBand = (f) => {
+    const [lo, hi] = f.excited_band_hz || [0, Infinity];
+    return f.frequency_hz.map((x) => x > 0 && x >= lo && x <= hi);
+  };
+  const pick = (f, key) => { const keep = inBand(f); return f[key].filter((_, j) => keep[j]); };
+  const mag = entries.map(([pt, f], i) => ({ x: pick(f, "frequency_hz"), y: pick(f, "magnitude"), name: pt, type: "scatter", mode: "lines", line: { color: P.colour(i), width: 1.5 } }));
+  const ph = entries.map(([pt, f], i) => ({ x: pick(f, "frequency_hz"), y: pick(f, "phase_rad"), name: pt, type: "scatter", mode: "lines", line: { color: P.colour(i), width: 1.5 } }));
+  const positive = mag.flatMap((t) => t.y.filter((v) => v > 0));
+  const range = positive.length ? [Math.log10(Math.min(...positive) / 2), Math.log10(Math.max(...positive) * 2)] : undefined;
+  P.draw($("#plot-frf"), mag, P.layout("Accelerance magnitude (excited band)", P.axis("Frequency f", "Hz"), P.axis("|A|", unit.replace(/^accelerance, /, ""), { type: "log", exponentformat: "power", ...(range ? { range } : { dtick: 1 }) })));
   P.draw($("#plot-frf-phase"), ph, P.layout("Accelerance phase", P.axis("Frequency f", "Hz"), P.axis("Phase", "rad")));
 }
 

@@ -247,6 +247,24 @@ def test_simulation_from_the_form(server: Server, page: Any) -> None:
     shot(server, pg, "04-simulation-zoom")
 
 
+def test_impact_test_frf_chart_spans_the_excited_band(server: Server, page: Any) -> None:
+    """The accelerance chart draws the band the hammer excited, not 0 Hz (a log axis from 1e-21 to 1e-2)."""
+    body = {"track": {"n_slabs": 1, "slab_cutoff_hz": 300}, "duration": 0.3}
+    job_id = server.http.post("/v1/impact-tests", json=body).json()["id"]
+    wait_for(lambda: server.http.get(f"/v1/jobs/{job_id}").json()["status"] == "succeeded", 120, 0.3, what="impact")
+    pg = page
+    pg.goto(f"/#/jobs/{job_id}")
+    assert plot_drawn(pg, "#plot-frf") > 0
+    x = pg.evaluate("document.querySelector('#plot-frf').data[0].x")
+    lo, hi = pg.evaluate("document.querySelector('#plot-frf').layout.yaxis.range")
+    assert min(x) > 0 and max(x) < 750
+    assert 0 < hi - lo < 6  # decades of |A| shown
+    pg.select_option("#sig-name", "hammer_force")
+    pg.wait_for_function("document.querySelector('#plot-spectrum .gtitle').textContent.startsWith('Fourier transform')")
+    assert "N*s" in pg.inner_text("#plot-spectrum")
+    shot(server, pg, "05-impact-frf")
+
+
 def test_validation_messages_beside_the_fields(server: Server, page: Any) -> None:
     pg = page
     open_home(pg)
