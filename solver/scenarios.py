@@ -576,7 +576,15 @@ def run_signal_analysis_with_series(
     data = np.column_stack([np.asarray(request.channels[k], dtype=float) for k in names])
     arrays: Arrays = {"time": t0 + np.arange(n) * dt if request.time is None else np.asarray(request.time, float)}
     sig = Signal(request.name, request.unit, names, data)
-    signals = _signals({request.name: sig}, arrays, dt, request.reference, request.f_min, request.f_max)
+    signals = _signals(
+        {request.name: sig},
+        arrays,
+        dt,
+        request.reference,
+        request.f_min,
+        request.f_max,
+        transient=request.record == "transient",
+    )
     result = {
         "signals": signals,
         "time": {"array": "time", "samples": n, "interval_s": dt},

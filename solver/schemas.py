@@ -1154,6 +1154,11 @@ class SignalAnalysisRequest(_Strict):
     )
     f_min: float = Field(1.0, gt=0, le=1e5, description="Lowest nominal one-third-octave band, Hz")
     f_max: float = Field(1000.0, gt=0, le=1e5, description="Highest nominal one-third-octave band, Hz")
+    record: Literal["stationary", "transient"] = Field(
+        "stationary",
+        description="'stationary' (running train, ambient): Hann amplitude spectrum; 'transient' (a measured "
+        "impact, starting at the blow): Fourier transform |X(f)| in unit × s, exponential window if truncated",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> SignalAnalysisRequest:

@@ -121,3 +121,19 @@ def test_round_off_is_no_power_but_a_small_real_signal_keeps_its_level():
     assert third["lateral"]["level_db"] and all(v is None for v in third["lateral"]["level_db"])
     levels = dict(zip(third["small"]["nominal_hz"], third["small"]["level_db"], strict=True))
     assert levels[40.0] == pytest.approx(20 * math.log10(2e-11 / math.sqrt(2) / 1e-6), abs=0.01)
+
+
+def test_a_measured_impact_is_analysed_as_a_transient():
+    """signal_analysis with record 'transient': a measured blow (a 5 kN, 2 ms half-sine sampled at 20 kHz) is
+    given as its Fourier transform, N·s, whose 0 Hz line is the impulse 2PT/π; as a stationary record the same
+    samples give the Hann amplitude spectrum (mean removed), a different quantity in N."""
+    dt, T, P = 5e-5, 2e-3, 5e3
+    t = np.arange(8000) * dt
+    f = np.where(t <= T, P * np.sin(np.pi * t / T), 0.0)
+    body = {"name": "hammer", "unit": "N", "time_step": dt, "channels": {"force": f.tolist()}}
+    transient, _ = run_with_series("signal_analysis", {**body, "record": "transient"})
+    sp = transient["signals"]["hammer"]["spectrum"]["force"]
+    assert sp["convention"] == "fourier_transform" and sp["unit"] == "N*s" and sp["window"] == "rect"
+    assert sp["peak_hz"] == 0.0 and sp["peak_amplitude"] == pytest.approx(2 * P * T / np.pi, rel=1e-3)
+    stationary, _ = run_with_series("signal_analysis", body)
+    assert stationary["signals"]["hammer"]["spectrum"]["force"]["convention"] == "amplitude"
