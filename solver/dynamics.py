@@ -493,25 +493,35 @@ def static_equilibrium(system: CoupledSystem, t: float = 0.0, tol: float = 1e-9,
 
 
 def _static_solve(
-    system: CoupledSystem, t: float, tol: float = 1e-9, max_iter: int = 60
+    system: CoupledSystem,
+    t: float,
+    tol: float = 1e-9,
+    max_iter: int = 60,
+    near: tuple[np.ndarray, Callable[[np.ndarray], np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray], np.ndarray]:
-    """:func:`static_equilibrium`, with the last linearised solver ``r ↦ J⁻¹ r`` and its active DOFs."""
-    X = np.zeros(system.n_dof)
-    veh = system.vehicle
-    S = system.slices
-    # Start from the car on a rigid track, wheels pressed by the static wheel load and resting on the
-    # irregularity under them (so that every wheel starts in contact: the Jacobian is then regular).
-    X[S["vehicle"]] = veh.static_deflection() + system.G * veh.static_wheel_load ** (2 / 3) * veh.vertical_unit()
-    irr = system.irregularity.at(system.wheelset_x(t))
-    for j in range(4):
-        X[veh.dof(f"wheelset{j + 1}", "Z")] += 0.5 * (irr.z_left[j] + irr.z_right[j])
-        X[veh.dof(f"wheelset{j + 1}", "roll")] += (irr.z_right[j] - irr.z_left[j]) / (2 * veh.params.a0)
+    """:func:`static_equilibrium`, with the last linearised solver ``r ↦ J⁻¹ r`` and its active DOFs.
+
+    ``near``: such a triple of a nearby position of the car, used as the start and the first chord.
+    """
     scale = np.abs(system.vehicle.gravity).max()
-    # Chord iterations (one factorised Jacobian): the only nonlinearity is the contact, mild near the
-    # Hertz deflection of the start guess; refresh the Jacobian if convergence stalls.
-    # DOFs without static stiffness (the wheelsets' spin perturbation, held only by creep, a velocity
-    # effect) stay at zero; their small creep torque is balanced within the first steps of a run.
-    solve, active = _linearised_solver(system, X, t)
+    if near is not None:
+        X, solve, active = near[0].copy(), near[1], near[2]
+    else:
+        X = np.zeros(system.n_dof)
+        veh = system.vehicle
+        S = system.slices
+        # Start from the car on a rigid track, wheels pressed by the static wheel load and resting on the
+        # irregularity under them (so that every wheel starts in contact: the Jacobian is then regular).
+        X[S["vehicle"]] = veh.static_deflection() + system.G * veh.static_wheel_load ** (2 / 3) * veh.vertical_unit()
+        irr = system.irregularity.at(system.wheelset_x(t))
+        for j in range(4):
+            X[veh.dof(f"wheelset{j + 1}", "Z")] += 0.5 * (irr.z_left[j] + irr.z_right[j])
+            X[veh.dof(f"wheelset{j + 1}", "roll")] += (irr.z_right[j] - irr.z_left[j]) / (2 * veh.params.a0)
+        # Chord iterations (one factorised Jacobian): the only nonlinearity is the contact, mild near the
+        # Hertz deflection of the start guess; refresh the Jacobian if convergence stalls.
+        # DOFs without static stiffness (the wheelsets' spin perturbation, held only by creep, a velocity
+        # effect) stay at zero; their small creep torque is balanced within the first steps of a run.
+        solve, active = _linearised_solver(system, X, t)
     previous = np.inf
     for _ in range(max_iter):
         F = system.forces(X, np.zeros_like(X), t)
@@ -547,8 +557,10 @@ def moving_equilibrium(system: CoupledSystem, t: float = 0.0, travel: float = 0.
     against 4 % from rest.
     """
     h = travel / system.speed
-    X, solve, active = _static_solve(system, t)
-    X_ahead, X_behind = static_equilibrium(system, t + h), static_equilibrium(system, t - h)
+    here = _static_solve(system, t)
+    X, solve, active = here
+    # the car 1 cm ahead and behind: start from here, with its factorised Jacobian (a few chord steps)
+    X_ahead, X_behind = (_static_solve(system, t + s * h, near=here)[0] for s in (1, -1))
     V = (X_ahead - X_behind) / (2 * h)
     A = (X_ahead - 2 * X + X_behind) / h**2
     residual = system.forces(X, V, t) - system.mass * A
