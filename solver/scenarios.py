@@ -205,6 +205,10 @@ def estimate_modal_cost(request: ModalAnalysisRequest) -> dict[str, float]:
 # The static equilibrium evaluates the forces once per DOF (its Jacobian) and LU-factorises it
 # ((2/3) DOFs³ flops at ~1e10 flop/s: 2.3 s measured for 2895 DOFs, 4.9 s for 3935).
 # Re-calibrate when solver/dynamics.py changes (bench/simulation.py prints the per-step cost).
+# The moving start state (dynamics.moving_equilibrium) adds two static solves from the first one: about 20
+# chord steps, each a solve with the factorised track stiffness and a force evaluation (measured: +2.9 s for
+# 2895 DOFs, +0.1 s for 1251), modelled on the larger case as START_STATE_PER_DOF2_S × DOFs².
+START_STATE_PER_DOF2_S = 3.5e-7
 STEP_BASE_S = 15e-6
 STEP_PER_RAIL_MODE2_S = 2.6e-9
 LU_FLOP_S = 1e-10
@@ -245,7 +249,7 @@ def estimate_simulation_cost(request: SimulationRequest) -> dict[str, float]:
     dofs = sizes["degrees_of_freedom"]
     steps = request.steps
     per_step = _step_seconds(sizes["rail_modes"])
-    setup = SETUP_BASE_S + dofs * per_step + LU_FLOP_S * (2 / 3) * dofs**3
+    setup = SETUP_BASE_S + dofs * per_step + LU_FLOP_S * (2 / 3) * dofs**3 + START_STATE_PER_DOF2_S * dofs**2
     irr = request.irregularity
     if isinstance(irr, RandomIrregularityModel):
         setup += 2e-7 * (request.track.rail_length / irr.dx) * (6 if irr.short_wave else 4)
