@@ -75,11 +75,17 @@ def _no_progress(fraction: float, message: str) -> None:
     return None
 
 
+#: Rigid-body motion of a mode by its dominant beam-function pair (m, n): 1 the translation, 2 the rotation
+#: function, m along the track (x), n across it (y).
+RIGID_LABELS = {(1, 1): "heave", (2, 1): "pitch", (1, 2): "roll"}
+
+
 def _mode_infos(modes: PlateModes, indices: np.ndarray, kind: str) -> list[dict[str, Any]]:
     omega = modes.omega_parameter
     return [
         {
             "order": k + 1,
+            "label": RIGID_LABELS.get(tuple(int(v) for v in modes.dominant_terms[i])) if kind == "rigid" else None,
             "frequency_hz": float(modes.frequencies_hz[i]),
             "omega": float(omega[i]),
             "dominant_terms": [int(v) for v in modes.dominant_terms[i]],
@@ -214,6 +220,10 @@ def estimate_modal_cost(request: ModalAnalysisRequest) -> dict[str, float]:
 # The static equilibrium evaluates the forces once per DOF (its Jacobian) and LU-factorises it
 # ((2/3) DOFs³ flops at ~1e10 flop/s: 2.3 s measured for 2895 DOFs, 4.9 s for 3935).
 # Re-calibrate when solver/dynamics.py changes (bench/simulation.py prints the per-step cost).
+# The moving start state (dynamics.moving_equilibrium) adds two static solves from the first one: about 20
+# chord steps, each a solve with the factorised track stiffness and a force evaluation (measured: +2.9 s for
+# 2895 DOFs, +0.1 s for 1251), modelled on the larger case as START_STATE_PER_DOF2_S × DOFs².
+START_STATE_PER_DOF2_S = 3.5e-7
 STEP_BASE_S = 15e-6
 STEP_PER_RAIL_MODE2_S = 2.6e-9
 LU_FLOP_S = 1e-10
@@ -254,7 +264,7 @@ def estimate_simulation_cost(request: SimulationRequest) -> dict[str, float]:
     dofs = sizes["degrees_of_freedom"]
     steps = request.steps
     per_step = _step_seconds(sizes["rail_modes"])
-    setup = SETUP_BASE_S + dofs * per_step + LU_FLOP_S * (2 / 3) * dofs**3
+    setup = SETUP_BASE_S + dofs * per_step + LU_FLOP_S * (2 / 3) * dofs**3 + START_STATE_PER_DOF2_S * dofs**2
     irr = request.irregularity
     if isinstance(irr, RandomIrregularityModel):
         setup += 2e-7 * (request.track.rail_length / irr.dx) * (6 if irr.short_wave else 4)
@@ -319,11 +329,13 @@ def _signals(
     f_min: float = 1.0,
     f_max: float = 1000.0,
     prefix: str = "",
+    transient: bool = False,
 ) -> dict[str, Any]:
     """JSON summaries of the signals (statistics, spectrum peak, one-third-octave levels per channel).
 
-    Their data go into ``arrays`` channel-major, (n_channels, n_samples); the full amplitude spectra as
-    ``<name>_spectrum``, (n_channels, n_freq), over the shared ``spectrum_frequency_hz``.
+    Their data go into ``arrays`` channel-major, (n_channels, n_samples); the full spectra as
+    ``<name>_spectrum``, (n_channels, n_freq), over the shared ``spectrum_frequency_hz``: amplitude spectra,
+    or for ``transient`` records (hammer tests) Fourier transforms (each block names its convention).
     """
     out = {}
     for name, sig in signals.items():
@@ -331,9 +343,9 @@ def _signals(
         data = np.ascontiguousarray(raw.T)
         stored = prefix + name
         arrays[stored] = data
-        spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max)
+        spectra = signal_summary(raw, dt, sig.unit, reference=reference, f_min=f_min, f_max=f_max, transient=transient)
         arrays.setdefault(SPECTRUM_FREQUENCY_ARRAY, np.asarray(spectra.spectrum.frequency_hz, dtype=float))
-        arrays[spectrum_array_name(stored)] = np.ascontiguousarray(spectra.spectrum.amplitude.T)
+        arrays[spectrum_array_name(stored)] = np.ascontiguousarray(spectra.values.T)
         out[name] = {
             "unit": sig.unit,
             "channels": list(sig.channels),
@@ -396,9 +408,17 @@ def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, 
         "rms_z_right_m": float(np.sqrt(np.mean(irr.z_right**2))),
         "rms_y_left_m": float(np.sqrt(np.mean(irr.y_left**2))),
         "rms_y_right_m": float(np.sqrt(np.mean(irr.y_right**2))),
-        "note": "before the run the profile is zeroed up to the rear wheelset and faded in over 5 m",
     }
     return irr, info
+
+
+def _fade_in_note(model: dict[str, Any]) -> str:
+    """What ``simulate`` did to the irregularity before the run, from the numbers it reports."""
+    fade = model["irregularity_fade_in"]
+    return (
+        f"before the run the profile is zeroed up to the leading wheelset's start (x = {fade['zero_before_m']:.2f} m) "
+        f"and faded in over {fade['ramp_length_m']:g} m (half-cosine), so every wheel starts on a smooth track"
+    )
 
 
 @single_threaded_blas
@@ -463,6 +483,8 @@ def run_simulation_with_series(request: SimulationRequest, progress: Progress = 
             "timing": timing,
         }
     first = runs[theories[0]]
+    if irr_info["type"] != "none":
+        irr_info["note"] = _fade_in_note(first["model"])
     if len(theories) == 1:
         first["timing"]["wall_s"] = time.perf_counter() - t0
     else:
@@ -514,7 +536,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
         progress=progress,
     )
     arrays: Arrays = {"time": np.asarray(r.time, dtype=float)}
-    signals = _signals(r.signals, arrays, request.record_every * request.time_step)
+    signals = _signals(r.signals, arrays, request.record_every * request.time_step, transient=True)
     labels = list(r.frf)
     freq = np.asarray(r.frf[labels[0]]["frequency_hz"], dtype=float)
     arrays["frf_frequency_hz"] = freq
@@ -529,6 +551,9 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
             "magnitude": arrays["frf_magnitude"][j, keep].tolist(),
             "phase_rad": arrays["frf_phase_rad"][j, keep].tolist(),
             "decimation": step,
+            "window": r.frf[label]["window"],
+            "exp_tau_s": r.frf[label]["exp_tau_s"],
+            "excited_band_hz": list(r.frf[label]["excited_band_hz"]),
         }
         for j, label in enumerate(labels)
     }
@@ -545,6 +570,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
             "displacement": "m (z positive down)",
             "acceleration": "m/s^2",
             "frf": "accelerance, m/s^2 per N",
+            "spectrum": "Fourier transform |X(f)| of each record, signal unit × s",
         },  # fmt: skip
         "solver_version": __version__,
     }
@@ -569,7 +595,15 @@ def run_signal_analysis_with_series(
     data = np.column_stack([np.asarray(request.channels[k], dtype=float) for k in names])
     arrays: Arrays = {"time": t0 + np.arange(n) * dt if request.time is None else np.asarray(request.time, float)}
     sig = Signal(request.name, request.unit, names, data)
-    signals = _signals({request.name: sig}, arrays, dt, request.reference, request.f_min, request.f_max)
+    signals = _signals(
+        {request.name: sig},
+        arrays,
+        dt,
+        request.reference,
+        request.f_min,
+        request.f_max,
+        transient=request.record == "transient",
+    )
     result = {
         "signals": signals,
         "time": {"array": "time", "samples": n, "interval_s": dt},

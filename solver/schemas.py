@@ -247,6 +247,9 @@ class InputWarning(BaseModel):
 
 class ModeInfo(BaseModel):
     order: int = Field(..., description="1-based position among the reported modes of its kind")
+    label: Literal["heave", "pitch", "roll"] | None = Field(
+        None, description="Rigid modes: the rigid-body motion (from the dominant terms); null for flexural modes"
+    )
     frequency_hz: float = Field(..., description="Natural frequency, Hz")
     omega: float = Field(..., description="Non-dimensional frequency Ω = ω W²/π² sqrt(ρh/D) (paper Eq. 38)")
     dominant_terms: tuple[int, int] = Field(
@@ -279,7 +282,8 @@ class TheoryResult(BaseModel):
     damping_ratio: float = Field(..., description="Modal damping ratio ζ carried by every mode")
     rigid_frequencies_hz: list[float] = Field(
         ...,
-        description="Heave, pitch, roll (zero for a free slab; on springs the floating-slab frequencies), Hz",
+        description="The three rigid-body modes sorted by frequency (which is which: rigid_modes[i].label); zero "
+        "for a free slab, on springs the floating-slab frequencies, Hz",
     )
     floating_slab_frequency_hz: float = Field(
         ...,
@@ -995,10 +999,22 @@ class Stats(BaseModel):
 
 
 class ChannelSpectrum(BaseModel):
-    window: str = Field(..., description="Window of the amplitude spectrum ('hann', mean removed)")
+    convention: Literal["amplitude", "fourier_transform"] = Field(
+        "amplitude",
+        description="'amplitude': one-sided amplitude spectrum of a stationary record (a sine of amplitude A "
+        "shows A; Hann window, mean removed); 'fourier_transform': |X(f)| = |∫ x(t) e^(-i2πft) dt| of a "
+        "transient record (hammer tests), in the signal unit × s",
+    )
+    unit: str | None = Field(None, description="Unit of the spectrum values, e.g. 'm/s^2' or 'N*s'")
+    window: str = Field(..., description="'hann' (amplitude), 'rect' (no window) or 'exponential' (transient)")
+    exp_tau_s: float | None = Field(
+        None, description="Time constant τ of the exponential window exp(-t/τ), s (adds 1/τ to every decay rate)"
+    )
     df_hz: float = Field(..., description="Frequency-line spacing 1/T, Hz")
-    peak_hz: float = Field(..., description="Frequency of the largest line above DC, Hz")
-    peak_amplitude: float = Field(..., description="Its amplitude (a sine of amplitude A shows A), signal unit")
+    peak_hz: float = Field(
+        ..., description="Frequency of the largest line (above DC for 'amplitude'; any line for a transient), Hz"
+    )
+    peak_amplitude: float = Field(..., description="Its value, in 'unit'")
 
 
 class ThirdOctaveBlock(BaseModel):
@@ -1113,6 +1129,15 @@ class FRFSummary(BaseModel):
     magnitude: list[float] = Field(..., description="|acceleration / force|, m/s²/N")
     phase_rad: list[float]
     decimation: int = Field(..., description="Every n-th frequency line of the full FRF (stored as arrays)")
+    window: str = Field(
+        "rect", description="'rect' (records decayed: no window) or 'exponential' (on force and response alike)"
+    )
+    exp_tau_s: float | None = Field(
+        None, description="Exponential window time constant τ, s: every mode's decay rate is raised by 1/τ"
+    )
+    excited_band_hz: list[float] | None = Field(
+        None, description="[f_low, f_high]: where the hammer's force spectrum lies within 20 dB of its peak, Hz"
+    )
 
 
 class ImpactTestResult(BaseModel):
@@ -1179,6 +1204,11 @@ class SignalAnalysisRequest(_Strict):
     )
     f_min: float = Field(1.0, gt=0, le=1e5, description="Lowest nominal one-third-octave band, Hz")
     f_max: float = Field(1000.0, gt=0, le=1e5, description="Highest nominal one-third-octave band, Hz")
+    record: Literal["stationary", "transient"] = Field(
+        "stationary",
+        description="'stationary' (running train, ambient): Hann amplitude spectrum; 'transient' (a measured "
+        "impact, starting at the blow): Fourier transform |X(f)| in unit × s, exponential window if truncated",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> SignalAnalysisRequest:
