@@ -59,8 +59,8 @@ class ContactParameters:
         return self.youngs_modulus / (2 * (1 + self.poisson_ratio))
 
     @cached_property
-    def _creep_at_unit_load(self) -> np.ndarray:
-        """Kalker coefficients (f11, f22, f23, f33) at N = 1 N; they scale as N^(2/3, 2/3, 1, 4/3)."""
+    def _semi_axes_at_unit_load(self) -> tuple[float, float]:
+        """Hertz semi-axes (along the track, across it) of the contact ellipse at N = 1 N, m."""
         d = _contact_defaults()
         # Curvature sums: rolling radius of the wheel (longitudinal) and rail crown (transverse);
         # the conical tread and the straight rail have no curvature in the other planes.
@@ -73,6 +73,22 @@ class ContactParameters:
         scale = (3 * np.pi * k / (4 * a_plus_b)) ** (1 / 3)
         # The larger semi-axis lies along the smaller curvature sum.
         a_long, b_lat = (m * scale, n * scale) if rho_x < rho_y else (n * scale, m * scale)
+        return float(a_long), float(b_lat)
+
+    def semi_axes(self, load: float) -> tuple[float, float]:
+        """Hertz semi-axes ``(a, b)`` in m of the contact ellipse under a normal load in N: ``a`` along the
+        track (the rolling direction), ``b`` across it; both grow as ``load^(1/3)``."""
+        if not (np.isfinite(load) and load >= 0):
+            raise ValueError(f"load must be finite and >= 0 N, got {load!r}")
+        a_long, b_lat = self._semi_axes_at_unit_load
+        scale = float(np.cbrt(load))
+        return a_long * scale, b_lat * scale
+
+    @cached_property
+    def _creep_at_unit_load(self) -> np.ndarray:
+        """Kalker coefficients (f11, f22, f23, f33) at N = 1 N; they scale as N^(2/3, 2/3, 1, 4/3)."""
+        d = _contact_defaults()
+        a_long, b_lat = self._semi_axes_at_unit_load
         if a_long >= b_lat:
             table, g = d["kalker_nu0p3_a_gt_b"]["value"], b_lat / a_long
         else:

@@ -52,6 +52,25 @@ Each of the six channels (vertical, alignment, cross-level, gauge, short-wave le
 its own child generator spawned from the seed, so switching the short-wave part on or off leaves the
 long-wave part of a sample unchanged.
 
+Contact filter
+--------------
+A wheel does not follow the rail head point by point: it touches it over the Hertzian contact ellipse
+(semi-axes ``a`` along the track and ``b`` across it, about 6 × 5 mm for the metro car's static load), so
+waves not much longer than the patch are averaged out.  The *geometric* contact filter of rolling-noise
+models (Remington 1987; Thompson, *Railway Noise and Vibration*, 2009, §5.5; Ford & Thompson 2006)
+replaces the profile by its mean over the patch.  For a profile that varies along the track only (one line
+of data, taken as fully correlated across the patch width) the mean of ``e^{ikx}`` over the ellipse is,
+with ``u = x/a`` and the chord ``2b sqrt(1 − u²)``,
+
+    H(k) = (1 / (π a b)) ∫ 2b sqrt(1 − x²/a²) e^{ikx} dx = (2/π) ∫_{−1}^{1} sqrt(1 − u²) cos(k a u) du
+         = 2 J₁(k a) / (k a)
+
+(Poisson's integral for J₁): independent of ``b``, ``1 − (ka)²/8`` for long waves, first zero at
+``ka = 3.832`` (λ = 1.64 a) and an envelope ``|H|² → 8 / (π (ka)³)`` for short ones.  The filtered
+profile has the PSD ``|H(k)|² S(k)``.  :func:`contact_filtered` applies it to the vertical profiles of
+any :class:`TrackIrregularity` (lateral channels are rail positions, not surface heights, and hold only
+waves ≥ 1 m, where ``H > 0.9995``); :func:`contact_filter_gain` is the transfer function.
+
 Nothing in this module holds state: the class parameters are read from ``data/defaults.json`` on demand
 and every result is a new immutable object.
 """
@@ -67,14 +86,19 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import fft as sp_fft
+from scipy.special import j1
 
 __all__ = [
+    "CONTACT_FILTERS",
     "DEFAULT_FADE_IN",
     "DEFAULT_SEED",
     "FRAParameters",
     "FRASpectra",
     "RailIrregularity",
     "TrackIrregularity",
+    "contact_filter_gain",
+    "contact_filtered",
     "fade_in_window",
     "fra_parameters",
     "fra_spectra",
@@ -101,6 +125,12 @@ DEFAULT_FADE_IN = (0.1, 0.1)
 
 MIN_POINTS_PER_WAVELENGTH = 4
 """The sample spacing must give at least this many points per shortest wavelength."""
+
+CONTACT_FILTERS = ("none", "hertz")
+"""Values of the irregularity's ``contact_filter`` option: none, or the geometric filter of the Hertz patch."""
+
+_FILTER_MAX_POINTS = 2**22
+"""Largest uniform grid :func:`contact_filtered` resamples a profile on (≈ 4 M points, 32 MB a channel)."""
 
 _FloatArray = NDArray[np.float64]
 
@@ -621,3 +651,72 @@ def random_irregularity(
         window = fade_in_window(x, zero_frac * length, ramp_frac * length)
         z_left, z_right, y_left, y_right = (window * a for a in (z_left, z_right, y_left, y_right))
     return TrackIrregularity(x=x, z_left=z_left, z_right=z_right, y_left=y_left, y_right=y_right)
+
+
+# -------------------------------------------------------------------------------------- contact filter
+
+
+def contact_filter_gain(wavenumber: ArrayLike, semi_axis: float) -> _FloatArray:
+    """Transfer function ``H(k) = 2 J₁(k a) / (k a)`` of the geometric contact filter (module docstring).
+
+    Parameters
+    ----------
+    wavenumber : array_like
+        Wavenumber ``k = 2π/λ`` in rad/m, any shape (≥ 0; the sign does not matter, ``H`` is even).
+    semi_axis : float
+        Semi-axis ``a`` of the contact ellipse along the track, m (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        Real, signed gain of the shape of ``wavenumber``: 1 at ``k = 0``, negative between its first two
+        zeros (``ka`` = 3.832 and 7.016), so it also flips the phase of the waves there.
+    """
+    a = float(semi_axis)
+    if not (math.isfinite(a) and a > 0):
+        raise ValueError(f"semi_axis must be finite and > 0 m, got {semi_axis!r}")
+    ka = np.abs(np.asarray(wavenumber, dtype=float)) * a
+    small = ka < 1e-4
+    safe = np.where(small, 1.0, ka)
+    # Below ka = 1e-4 the series 1 − (ka)²/8 is exact to double precision and avoids 0/0.
+    return np.where(small, 1.0 - ka**2 / 8.0, 2.0 * j1(safe) / safe)
+
+
+def contact_filtered(irregularity: TrackIrregularity, semi_axis: float) -> TrackIrregularity:
+    """Average the vertical profiles over the contact patch: multiply their spectrum by ``H(k)``.
+
+    Parameters
+    ----------
+    irregularity : TrackIrregularity
+        The profile the wheels would follow point by point (outside its record it is zero, as always).
+    semi_axis : float
+        Semi-axis ``a`` of the contact ellipse along the track, m (> 0); e.g.
+        ``ContactParameters().semi_axes(vehicle.static_wheel_load)[0]``.
+
+    Returns
+    -------
+    TrackIrregularity
+        On the same positions when ``x`` is uniform; otherwise on a uniform grid over the same record with
+        the smallest spacing of ``x`` (but not below ``length / 2²²``), the profile linearly interpolated
+        onto it first.
+        ``z_left, z_right`` are filtered, ``y_left, y_right`` copied.  The filter is a convolution with
+        the patch's chord weighting (support ``|s| ≤ a``) applied by FFT on a zero-padded grid, so the
+        ends blend with the smooth track beyond them and no wave wraps around.
+    """
+    a = float(semi_axis)
+    if not (math.isfinite(a) and a > 0):
+        raise ValueError(f"semi_axis must be finite and > 0 m, got {semi_axis!r}")
+    x = irregularity.x
+    steps = np.diff(x)
+    h = max(float(steps.min()), irregularity.length / (_FILTER_MAX_POINTS - 1))
+    if float(steps.min()) == h and np.ptp(steps) <= 1e-6 * h:
+        grid, rails = x, irregularity
+    else:
+        grid = x[0] + h * np.arange(int(math.floor(irregularity.length / h + 1e-9)) + 1)
+        rails = irregularity.at(grid)
+    n = grid.size
+    # The kernel reaches a/h samples either side; the pad keeps the circular convolution linear.
+    n_fft = sp_fft.next_fast_len(n + 8 * math.ceil(a / h) + 16, real=True)
+    gain = contact_filter_gain(2.0 * np.pi * sp_fft.rfftfreq(n_fft, h), a)
+    z_left, z_right = (sp_fft.irfft(sp_fft.rfft(z, n_fft) * gain, n_fft)[:n] for z in (rails.z_left, rails.z_right))
+    return TrackIrregularity(x=grid, z_left=z_left, z_right=z_right, y_left=rails.y_left, y_right=rails.y_right)

@@ -26,8 +26,9 @@ from pydantic import BaseModel
 
 from . import __version__
 from ._blas import single_threaded_blas
+from .contact import ContactParameters
 from .impact import HalfSine, SampledForce, hammer_test
-from .irregularity import TrackIrregularity, profile_irregularity, random_irregularity
+from .irregularity import TrackIrregularity, contact_filtered, profile_irregularity, random_irregularity
 from .plate import PlateModes, modal_analysis
 from .postprocess import compare_runs, signal_summary, vlz_from_levels, wk_weighted_rms
 from .schemas import (
@@ -350,7 +351,8 @@ def _weighted(raw: np.ndarray, dt: float, spectra: Any, channels: list[str]) -> 
     }
 
 
-def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, dict[str, Any]]:
+def _irregularity(model: Any, length: float, semi_axis: float) -> tuple[TrackIrregularity | None, dict[str, Any]]:
+    """The request's irregularity sample and its summary; ``semi_axis``: the contact patch's along the track, m."""
     if isinstance(model, RandomIrregularityModel):
         irr = random_irregularity(
             length,
@@ -375,6 +377,10 @@ def _irregularity(model: Any, length: float) -> tuple[TrackIrregularity | None, 
         info = {"type": "profile", "samples": int(irr.x.size)}
     else:
         return None, {"type": "none"}
+    info["contact_filter"] = model.contact_filter
+    if model.contact_filter == "hertz":
+        irr = contact_filtered(irr, semi_axis)
+        info["contact_semi_axis_m"] = semi_axis
     info |= {
         "length_m": irr.length,
         "rms_z_left_m": float(np.sqrt(np.mean(irr.z_left**2))),
@@ -416,7 +422,9 @@ def run_simulation_with_series(request: SimulationRequest, progress: Progress = 
             # One irregularity sample for every theory (the placement depends on the geometry only).
             place = car_placement(track, vehicle, request.speed, request.duration, request.observe.slab)
             step_progress(0.0, "track irregularity")
-            irr, irr_info = _irregularity(request.irregularity, place.x_front_end + 1.0)
+            # The patch of the static wheel load (it varies as load^(1/3): ±10 % for ±30 % of force).
+            semi_axis = ContactParameters(wheel_radius=vehicle.params.R0).semi_axes(vehicle.static_wheel_load)[0]
+            irr, irr_info = _irregularity(request.irregularity, place.x_front_end + 1.0, semi_axis)
         t_prep = time.perf_counter() - t_run
         r = simulate(
             vehicle,

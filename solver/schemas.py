@@ -582,6 +582,18 @@ VehicleModel = create_model(
 )
 
 
+ContactFilter = Literal["none", "hertz"]
+
+
+def _contact_filter_field() -> Any:
+    return Field(
+        "hertz",
+        description="Contact-patch filter of the vertical profiles: 'hertz' = their mean over the Hertz contact "
+        "ellipse of the car's static wheel load, H(k) = 2 J1(ka)/(ka) (a ≈ 6 mm for metro-b: removes the "
+        "centimetre waves a wheel cannot follow); 'none' = the wheel follows the profile point by point",
+    )
+
+
 class RandomIrregularityModel(_Strict):
     """A random sample of the FRA spectra (and the short-wave spectrum), reproducible from ``seed``."""
 
@@ -596,6 +608,7 @@ class RandomIrregularityModel(_Strict):
     seed: int = Field(DEFAULT_SEED, ge=0, le=2**63 - 1, description="Seed of the random phases")
     wavelength_range: tuple[float, float] = Field((1.0, 30.0), description="FRA wavelengths (min, max), m")
     short_wave_range: tuple[float, float] = Field((0.01, 1.0), description="Short-wave wavelengths (min, max), m")
+    contact_filter: ContactFilter = _contact_filter_field()
 
     @field_validator("wavelength_range")
     @classmethod
@@ -630,6 +643,7 @@ class ProfileIrregularityModel(_Strict):
         None, max_length=200_000, description="Lateral, left rail (right +), m; null = 0"
     )
     y_right: list[float] | None = Field(None, max_length=200_000, description="Lateral, right rail, m; null = 0")
+    contact_filter: ContactFilter = _contact_filter_field()
 
     @model_validator(mode="after")
     def _valid(self) -> ProfileIrregularityModel:
