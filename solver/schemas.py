@@ -727,7 +727,7 @@ class SimulationRequest(_Strict):
                     "theory": "mindlin",
                     "method": "coupled",
                     "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 1},
-                    "time_step": 1e-4,
+                    "time_step": 5e-5,
                     "duration": None,
                     "observe": {"slab": 4, "points": [[4.53, 0.825], [4.53, 1.575]]},
                 }
@@ -753,7 +753,13 @@ class SimulationRequest(_Strict):
         default_factory=RandomIrregularityModel,
         description="'random' (FRA class + short wave), 'profile' (measured), or 'none'",
     )
-    time_step: float = Field(1e-4, ge=1e-7, le=1e-2, description="Integration step Δt of Zhai's method, s")
+    time_step: float = Field(
+        5e-5,
+        ge=1e-7,
+        le=1e-2,
+        description="Integration step Δt of Zhai's method, s (5e-5: every peak converged to 0.5 % on the "
+        "reference case; 1e-4 leaves the wheel-rail force and slab acceleration peaks up to 2 % off)",
+    )
     duration: float | None = Field(
         None,
         gt=0,

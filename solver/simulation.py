@@ -174,7 +174,7 @@ def simulate(
     track: FloatingSlabTrack | TrackModel,
     speed: float,
     irregularity: TrackIrregularity | None = None,
-    time_step: float = 1e-4,
+    time_step: float = 5e-5,
     duration: float | None = None,
     observe_slab: int | None = None,
     slab_points: np.ndarray | None = None,

@@ -31,6 +31,7 @@ SHORT = {
     "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 1},
     "observe": {"slab": 2, "points": [[4.53, 0.825], [4.53, 1.575]]},
 }
+DEFAULT_STEP = SimulationRequest.model_fields["time_step"].default
 SIGNALS = {
     "wheel_rail_vertical_force": 8,
     "wheel_rail_lateral_force": 8,
@@ -94,7 +95,8 @@ def test_cli_simulate_prints_the_result_and_saves_the_series(cli_simulation):
     model = result["model"]
     assert model["degrees_of_freedom"] > 35 and model["slab_modes_kept"] >= 3 and model["observe_slab"] == 2
     assert model["stable_time_step"] >= 1e-4 and model["limiting_component"]
-    assert set(result["timing"]) >= {"simulated_s", "wall_s", "steps"} and result["timing"]["steps"] == 500
+    assert set(result["timing"]) >= {"simulated_s", "wall_s", "steps"}
+    assert result["timing"]["steps"] == round(0.05 / DEFAULT_STEP)
     assert result["irregularity"]["dx_m"] == pytest.approx(0.0025)
     assert len(json.dumps(result)) < 100_000  # the JSON stays small; the series are arrays
 
@@ -141,7 +143,7 @@ PROFILE = {"type": "profile", "x": [0.0, 1.0, 2.0], "z_left": [0.0, 1e-3, 0.0], 
     [
         ({"time_step": 5e-4}, "time_step", "largest stable time step is 0.000231 s"),
         ({"time_step": 5e-4}, "time_step", "rail vertical bending"),
-        ({"track": {"slab_cutoff_hz": 5000}}, "time_step", "slab modes"),
+        ({"track": {"slab_cutoff_hz": 5000}, "time_step": 1e-4}, "time_step", "slab modes"),
         ({"observe": {"points": [[4.0, 1.0], [9.5, 1.0]]}}, "observe.points.1", "outside the slab"),
         ({"observe": {"slab": 9}}, "observe.slab", "the track has 8"),
         ({"track": {"n_slabs": 1}}, "track.n_slabs", "does not fit on the track"),
@@ -159,7 +161,7 @@ PROFILE = {"type": "profile", "x": [0.0, 1.0, 2.0], "z_left": [0.0, 1e-3, 0.0], 
         ({"track": {"rail": "UIC60"}}, "track.rail", "unknown rail preset"),
         ({"track": {"springs": {"positions": [[0.5, 4.0]]}}}, "track.springs.positions.0", "outside the slab"),
         ({"track": {"fasteners": {"end_distance": 5.0}}}, "track.fasteners.end_distance", "does not fit"),
-        ({"output_interval": 5e-5}, "output_interval", "shorter than time_step"),
+        ({"output_interval": 2e-5}, "output_interval", "shorter than time_step"),
         ({"duration": 0.2, "output_interval": 1e-4, "speed": 150}, None, None),  # valid
     ],
 )
@@ -212,7 +214,9 @@ def test_progress_every_500_steps_and_cancellation_propagates():
     with pytest.raises(KeyboardInterrupt):
         run_simulation(request, progress)
     steps = [c for c in calls if c[1].startswith("step ")]
-    assert [c[1] for c in steps] == ["step 500 of 1000"] and steps[0][0] == 0.5
+    n = round(0.1 / DEFAULT_STEP)
+    assert [c[1] for c in steps] == [f"step {k} of {n}" for k in range(500, n // 2 + 1, 500)]
+    assert steps[-1][0] == 0.5
 
 
 def test_random_irregularity_sampling_step():
