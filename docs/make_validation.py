@@ -402,6 +402,9 @@ def main() -> None:
         from docs.validation_studies import section_table2_studies
 
         parts += [section_table2_studies(FIG), ""]
+        from docs.validation_contact import section_contact_filter
+
+        parts += [section_contact_filter(FIG), ""]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
     (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")

@@ -208,3 +208,23 @@ def test_default_comes_from_defaults_json_and_the_request_applies_the_static_loa
     assert info["none"]["contact_filter"] == "none" and "contact_semi_axis_m" not in info["none"]
     # the same sample, its centimetre waves averaged out: a little less variance
     assert info["hertz"]["rms_z_left_m"] < info["none"]["rms_z_left_m"]
+
+
+@pytest.mark.slow
+def test_validation_section_generator_quick_version(tmp_path):
+    from docs.validation_contact import section_contact_filter
+
+    base = {"track": {"n_slabs": 3, "slab_cutoff_hz": 300}, "duration": 0.25}
+    md = section_contact_filter(tmp_path, number=99, base=base, seeds=(1,), steps=(1e-4, 5e-5))
+    assert md.startswith("## 99. Contact filter and time step")
+    assert (tmp_path / "contact_filter_third_octave.png").stat().st_size > 10_000
+    assert 'Default: `contact_filter = "hertz"`' in md and "Default: `time_step = 5e-5` s" in md
+    # the filter table: H at 1000 Hz for 80 km/h is the closed form at the metro car's patch
+    v = Vehicle()
+    a = ContactParameters(wheel_radius=v.params.R0).semi_axes(v.static_wheel_load)[0]
+    k = TWO_PI * 1000 / 22.22
+    assert f"| 1000 | 2.22 | {k * a:.3f} | {contact_filter_gain(k, a):.4f} |" in md
+    # one convergence row per filter and peak, and no undefined numbers in the tables
+    for name in ("none", "hertz"):
+        assert md.count(f"| {name} | 1 | ") == 4
+    assert "nan" not in md.split("**Against")[0]
