@@ -379,8 +379,8 @@ def _irregularity(model: Any, length: float, semi_axis: float) -> tuple[TrackIrr
         return None, {"type": "none"}
     info["contact_filter"] = model.contact_filter
     if model.contact_filter == "hertz":
-        irr = contact_filtered(irr, semi_axis)
-        info["contact_semi_axis_m"] = semi_axis
+        irr = contact_filtered(irr, semi_axis)  # a non-uniform profile comes back on a uniform grid
+        info |= {"contact_semi_axis_m": semi_axis, "samples": int(irr.x.size)}
     info |= {
         "length_m": irr.length,
         "rms_z_left_m": float(np.sqrt(np.mean(irr.z_left**2))),

@@ -228,3 +228,20 @@ def test_validation_section_generator_quick_version(tmp_path):
     for name in ("none", "hertz"):
         assert md.count(f"| {name} | 1 | ") == 4
     assert "nan" not in md.split("**Against")[0]
+
+
+def test_a_measured_profile_of_centimetre_waves_is_averaged_out_by_the_patch():
+    from solver.scenarios import run_simulation_with_series
+
+    # 1 cm waves (ka = 3.8, the first zero of H for metro-b) on both rails, sampled every mm over 20 m
+    x = np.arange(20.0, 40.0, 0.001)
+    z = (1e-5 * np.sin(TWO_PI * x / 0.01)).tolist()
+    short = {"speed": 22.22, "track": {"n_slabs": 3, "slab_cutoff_hz": 300}, "duration": 0.05}
+    rms = {}
+    for name in ("none", "hertz"):
+        profile = {"type": "profile", "x": x.tolist(), "z_left": z, "z_right": z, "contact_filter": name}
+        info = run_simulation_with_series(SimulationRequest.model_validate({**short, "irregularity": profile}))[0]
+        rms[name] = info["irregularity"]["rms_z_left_m"]
+        assert info["irregularity"]["samples"] == x.size
+    assert rms["none"] == pytest.approx(1e-5 / np.sqrt(2), rel=1e-3)
+    assert rms["hertz"] < 0.01 * rms["none"]
