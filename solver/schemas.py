@@ -630,6 +630,18 @@ VehicleModel = create_model(
 )
 
 
+ContactFilter = Literal["none", "hertz"]
+
+
+def _contact_filter_field() -> Any:
+    return Field(
+        "hertz",
+        description="Contact-patch filter of the vertical profiles: 'hertz' = their mean over the Hertz contact "
+        "ellipse of the car's static wheel load, H(k) = 2 J1(ka)/(ka) (a ≈ 6 mm for metro-b: removes the "
+        "centimetre waves a wheel cannot follow); 'none' = the wheel follows the profile point by point",
+    )
+
+
 class RandomIrregularityModel(_Strict):
     """A random sample of the FRA spectra (and the short-wave spectrum), reproducible from ``seed``."""
 
@@ -644,6 +656,7 @@ class RandomIrregularityModel(_Strict):
     seed: int = Field(DEFAULT_SEED, ge=0, le=2**63 - 1, description="Seed of the random phases")
     wavelength_range: tuple[float, float] = Field((1.0, 30.0), description="FRA wavelengths (min, max), m")
     short_wave_range: tuple[float, float] = Field((0.01, 1.0), description="Short-wave wavelengths (min, max), m")
+    contact_filter: ContactFilter = _contact_filter_field()
 
     @field_validator("wavelength_range")
     @classmethod
@@ -678,6 +691,7 @@ class ProfileIrregularityModel(_Strict):
         None, max_length=200_000, description="Lateral, left rail (right +), m; null = 0"
     )
     y_right: list[float] | None = Field(None, max_length=200_000, description="Lateral, right rail, m; null = 0")
+    contact_filter: ContactFilter = _contact_filter_field()
 
     @model_validator(mode="after")
     def _valid(self) -> ProfileIrregularityModel:
@@ -761,7 +775,7 @@ class SimulationRequest(_Strict):
                     "theory": "mindlin",
                     "method": "coupled",
                     "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 1},
-                    "time_step": 1e-4,
+                    "time_step": 5e-5,
                     "duration": None,
                     "observe": {"slab": 4, "points": [[4.53, 0.825], [4.53, 1.575]]},
                 }
@@ -787,7 +801,13 @@ class SimulationRequest(_Strict):
         default_factory=RandomIrregularityModel,
         description="'random' (FRA class + short wave), 'profile' (measured), or 'none'",
     )
-    time_step: float = Field(1e-4, ge=1e-7, le=1e-2, description="Integration step Δt of Zhai's method, s")
+    time_step: float = Field(
+        5e-5,
+        ge=1e-7,
+        le=1e-2,
+        description="Integration step Δt of Zhai's method, s (5e-5: every peak converged to 0.5 % on the "
+        "reference case; 1e-4 leaves the wheel-rail force and slab acceleration peaks up to 2 % off)",
+    )
     duration: float | None = Field(
         None,
         gt=0,
