@@ -32,6 +32,8 @@ __all__ = [
     "PlateBasis",
     "PlateModes",
     "default_terms",
+    "paper_terms",
+    "PAPER_TERMS",
     "kirchhoff_forms",
     "mindlin_forms",
     "modal_analysis",
@@ -185,11 +187,29 @@ def default_terms(slab: Slab, mindlin: bool = True, n_modes: int = 20) -> tuple[
     scale = max(1.0, np.sqrt(n_modes / 20.0))
     nx = int(np.clip(np.ceil((6 + 2 * slab.aspect_ratio) * scale), 8, 40))
     ny = int(np.clip(np.ceil(8 * scale), 8, 40))
-    if mindlin:
-        nu, kappa, h = slab.poisson_ratio, slab.shear_factor, slab.thickness
-        nx = min(nx, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.length, h, nu, kappa), limit=40))
-        ny = min(ny, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.width, h, nu, kappa), limit=40))
+    return _below_cutoff(slab, nx, ny) if mindlin else (nx, ny)
+
+
+def _below_cutoff(slab: Slab, nx: int, ny: int) -> tuple[int, int]:
+    """``(nx, ny)`` capped at what the slab section's Timoshenko beams have below their second-spectrum
+    cut-off along each direction (plus the two rigid functions)."""
+    nu, kappa, h = slab.poisson_ratio, slab.shear_factor, slab.thickness
+    nx = min(nx, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.length, h, nu, kappa), limit=40))
+    ny = min(ny, 2 + count_roots_below_cutoff(*timoshenko_parameters(slab.width, h, nu, kappa), limit=40))
     return nx, ny
+
+
+PAPER_TERMS = (10, 10)
+
+
+def paper_terms(slab: Slab, mindlin: bool = True) -> tuple[int, int]:
+    """The basis of the paper's §5.3 ("Nx = 10 and Ny = 10"): 10 beam functions each way, the two rigid ones
+    included; for the Mindlin plate no more than the Timoshenko beam has below its cut-off (10 × 8 for a
+    0.5 m slab 3.15 m wide, 10 × 6 at h/W = 0.25).  Used with ``method="decoupled"`` (``basis: "paper"``).
+
+    It is not converged: 10 functions along a long or thick slab miss some of its first 50 modes, so the
+    paper's k_f(50) of such slabs compares a shorter wave than the 50th mode (docs/validation.md)."""
+    return _below_cutoff(slab, *PAPER_TERMS) if mindlin else PAPER_TERMS
 
 
 ENRICHMENT_DEGREES = (2, 3, 4, 5)

@@ -410,7 +410,7 @@ def run_simulation_with_series(request: SimulationRequest, progress: Progress = 
             progress((k + fraction) / len(theories), label)
 
         step_progress(0.0, f"{theory} slab modal analysis")
-        track = request.track.to_track(theory, request.method)
+        track = request.track.to_track(theory, request.method, request.basis)
         tm = TrackModel(track)
         if irr_info is None:
             # One irregularity sample for every theory (the placement depends on the geometry only).
@@ -482,7 +482,7 @@ def run_impact_test_with_series(request: ImpactTestRequest, progress: Progress =
     """Run a hammer test request: the JSON result (:class:`ImpactTestResult`) and the full series and FRFs."""
     t0 = time.perf_counter()
     progress(0.0, f"{request.theory} slab modal analysis")
-    tm = TrackModel(request.track.to_track(request.theory, request.method))
+    tm = TrackModel(request.track.to_track(request.theory, request.method, request.basis))
     p = request.pulse
     pulse = HalfSine(p.peak, p.duration) if p.type == "half_sine" else SampledForce(np.asarray(p.t), np.asarray(p.f))
     responses = None if request.response_points is None else np.asarray(request.response_points, dtype=float)

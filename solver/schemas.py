@@ -31,7 +31,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from .beams import count_roots_below_cutoff, timoshenko_parameters
 from .impact import SampledForce
 from .irregularity import DEFAULT_SEED, profile_irregularity
-from .plate import default_terms
+from .plate import default_terms, paper_terms
 from .simulation import car_placement, stability_estimate
 from .slab import Slab
 from .track import FastenerParameters, FloatingSlabTrack, RailParameters, SpringParameters
@@ -60,6 +60,25 @@ __all__ = [
 ]
 
 MAX_TERMS = 40
+
+Basis = Literal["default", "paper"]
+BASIS_DESCRIPTION = (
+    "'default': the slab basis given by 'method' and 'terms'; 'paper': as the paper computed (§5.3), the "
+    "decoupled method (whatever 'method' says) with 10 beam functions each way, fewer where the Timoshenko "
+    "cut-off allows no more - reproduces its numbers but is not converged (docs/validation.md)"
+)
+
+
+def _resolve_basis(model: Any, has_terms: bool) -> None:
+    """``basis: "paper"`` sets the method to "decoupled" whatever ``method`` says (so that a study can vary
+    ``basis`` alone over a canonical base that spells out ``"method": "coupled"``); explicit ``terms`` with
+    it are a 422.  The canonical request then reads "decoupled"."""
+    if model.basis != "paper":
+        return
+    if has_terms and model.terms is not None:
+        raise _invalid(("terms",), "basis 'paper' fixes the terms (10 each way, fewer past the cut-off): give null")
+    object.__setattr__(model, "method", "decoupled")
+
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
@@ -144,6 +163,7 @@ class ModalAnalysisRequest(_Strict):
         "paper's one-(m, n)-at-a-time approximation (stiff for twisting modes)",
     )
     terms: Terms | None = Field(None, description="Basis size; null chooses one that meets the accuracy target")
+    basis: Basis = Field("default", description=BASIS_DESCRIPTION)
     n_modes: int = Field(20, ge=1, le=500, description="Number of elastic modes to report")
     mode_shape_grid: ModeShapeGrid | None = Field(
         None, description="Return mode shapes on this grid (deflection w; rotations ψx, ψy for Mindlin)"
@@ -198,6 +218,11 @@ class ModalAnalysisRequest(_Strict):
         return v
 
     @model_validator(mode="after")
+    def _paper_basis(self) -> ModalAnalysisRequest:
+        _resolve_basis(self, has_terms=True)
+        return self
+
+    @model_validator(mode="after")
     def _basis_can_deliver(self) -> ModalAnalysisRequest:
         nx, ny = self.resolved_terms()
         if "mindlin" in self.theories:
@@ -225,6 +250,8 @@ class ModalAnalysisRequest(_Strict):
         """The basis size that will be used: ``terms`` or the default for this slab."""
         if self.terms is not None:
             return self.terms.x, self.terms.y
+        if self.basis == "paper":
+            return paper_terms(self.slab.to_slab(), mindlin="mindlin" in self.theories)
         return default_terms(self.slab.to_slab(), mindlin="mindlin" in self.theories, n_modes=self.n_modes)
 
 
@@ -508,7 +535,9 @@ class TrackSpec(_Strict):
     def rail_length(self) -> float:
         return self.n_slabs * (self.slab.length + self.joint_gap) - self.joint_gap + 2 * self.approach_length
 
-    def to_track(self, theory: str = "mindlin", method: str = "coupled") -> FloatingSlabTrack:
+    def to_track(self, theory: str = "mindlin", method: str = "coupled", basis: Basis = "default") -> FloatingSlabTrack:
+        """The solver's track; ``basis="paper"`` gives every slab the paper's basis (decoupled, 10 × 10 capped)."""
+        paper = basis == "paper"
         return FloatingSlabTrack(
             slab=self.slab.to_slab(),
             n_slabs=self.n_slabs,
@@ -517,7 +546,8 @@ class TrackSpec(_Strict):
             fasteners=self.fasteners.to_fasteners(),
             springs=self.springs.to_springs(),
             theory=theory,
-            method=method,
+            method="decoupled" if paper else method,
+            terms=paper_terms(self.slab.to_slab(), mindlin=theory == "mindlin") if paper else None,
             slab_cutoff_hz=self.slab_cutoff_hz,
             approach_length=self.approach_length,
         )
@@ -735,6 +765,7 @@ class SimulationRequest(_Strict):
         "(e.g. ['mindlin', 'kirchhoff'], the thin-vs-thick comparison); the first is the result's top level",
     )
     method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
+    basis: Basis = Field("default", description="Slab basis of the track's slabs: " + BASIS_DESCRIPTION)
     irregularity: Irregularity = Field(
         default_factory=RandomIrregularityModel,
         description="'random' (FRA class + short wave), 'profile' (measured), or 'none'",
@@ -779,8 +810,13 @@ class SimulationRequest(_Strict):
         return list(self.theories) if self.theories is not None else [self.theory]
 
     @model_validator(mode="after")
+    def _paper_basis(self) -> SimulationRequest:
+        _resolve_basis(self, has_terms=False)
+        return self
+
+    @model_validator(mode="after")
     def _runnable(self) -> SimulationRequest:
-        track = self.track.to_track(self.theory, self.method)
+        track = self.track.to_track(self.theory, self.method, self.basis)
         obs = self.observe
         if obs.slab is not None and obs.slab > track.n_slabs:
             raise _invalid(("observe", "slab"), f"slab {obs.slab} does not exist: the track has {track.n_slabs}")
@@ -792,7 +828,7 @@ class SimulationRequest(_Strict):
         except ValueError as exc:
             raise _invalid(("duration",) if self.duration is not None else ("track", "n_slabs"), str(exc)) from None
         for theory in self.run_theories:
-            _check_step(self.track.to_track(theory, self.method), self.time_step, vehicle, rails=True)
+            _check_step(self.track.to_track(theory, self.method, self.basis), self.time_step, vehicle, rails=True)
         if self.output_interval is not None and self.output_interval < self.time_step:
             raise _invalid(
                 ("output_interval",), f"{self.output_interval:g} s is shorter than time_step {self.time_step:g} s"
@@ -810,7 +846,7 @@ class SimulationRequest(_Strict):
     # Derived sizes (valid requests only)
     @property
     def resolved_duration(self) -> float:
-        track = self.track.to_track(self.theory, self.method)
+        track = self.track.to_track(self.theory, self.method, self.basis)
         return car_placement(track, self.vehicle.to_parameters(), self.speed, self.duration, self.observe.slab).duration
 
     @property
@@ -879,6 +915,7 @@ class ImpactTestRequest(_Strict):
     track: TrackSpec = Field(default_factory=TrackSpec)
     theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
     method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
+    basis: Basis = Field("default", description="Slab basis: " + BASIS_DESCRIPTION)
     slab: int = Field(1, ge=1, description="1-based slab that is hit")
     point: Point | None = Field(
         None, description="Impact point (x, y) in slab coordinates, m; null = mid-slab under the left rail"
@@ -898,8 +935,13 @@ class ImpactTestRequest(_Strict):
     frf_max_hz: float = Field(500.0, gt=0, le=5000, description="FRF band reported in the JSON result, Hz")
 
     @model_validator(mode="after")
+    def _paper_basis(self) -> ImpactTestRequest:
+        _resolve_basis(self, has_terms=False)
+        return self
+
+    @model_validator(mode="after")
     def _runnable(self) -> ImpactTestRequest:
-        track = self.track.to_track(self.theory, self.method)
+        track = self.track.to_track(self.theory, self.method, self.basis)
         L, W = track.slab.length, track.slab.width
         if self.slab > track.n_slabs:
             raise _invalid(("slab",), f"slab {self.slab} does not exist: the track has {track.n_slabs}")

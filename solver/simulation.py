@@ -254,6 +254,7 @@ def simulate(
             "slab_mode_cutoff_hz": trk.slab_cutoff_hz,
             "theory": trk.theory,
             "method": trk.method,
+            "slab_terms": list(tm.modes.terms),  # the slab basis (Nx, Ny) actually used
             "stable_time_step": stability.largest_stable_step,
             "limiting_component": stability.component,
             # Accuracy, not stability: irregularity wavelengths shorter than ~10 steps of travel are

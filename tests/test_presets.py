@@ -1,4 +1,4 @@
-"""``solver.presets``: the default car and track, the reconstructed Table 2 designs and the figure sets."""
+"""``solver.presets``: the default car and track, the paper's Table 2 designs and the figure sets."""
 
 from __future__ import annotations
 
@@ -26,21 +26,37 @@ def test_defaults_are_the_vehicle_preset_and_the_track_defaults():
     json.dumps(DATA, allow_nan=False)  # plain JSON
 
 
-def test_designs_p1_to_p15_are_reconstructed_from_the_spec_ranges():
-    assert DATA["designs"]["reconstructed"] is True
+# The paper's Table 2 as printed (seed text §5.4, SPEC §7), transcribed here independently of the module.
+TABLE2_H = [0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50]
+TABLE2_L = [9.06] * 7 + [6.46, 7.76, 10.36, 11.66, 12.96, 14.26, 19.46, 24.66]
+TABLE2_ETA1 = [0.063, 0.079, 0.095, 0.111, 0.127, 0.143] + [0.159] * 9
+TABLE2_ETA2 = [2.876] * 7 + [2.050, 2.463, 3.289, 3.702, 4.114, 4.527, 6.178, 7.829]
+
+
+def test_designs_p1_to_p15_are_the_papers_table2():
+    assert DATA["designs"]["reconstructed"] is False
     assert [d["name"] for d in DESIGNS] == [f"P{i}" for i in range(1, 16)]
-    thick, long = DESIGNS[:7], DESIGNS[7:]
-    assert [d["thickness"] for d in thick] == [0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50]
-    assert all(d["length"] == 9.06 and d["series"] == "thickness" for d in thick)
-    assert [d["length"] for d in long] == [6.46, 7.76, 9.06, 11.66, 14.26, 16.86, 19.46, 24.66]
-    assert all(d["thickness"] == 0.5 and d["series"] == "length" for d in long)
-    for d in long:  # whole pairs of 0.65 m fastener pitches beyond 6.46 m
+    assert [d["thickness"] for d in DESIGNS] == TABLE2_H
+    assert [d["length"] for d in DESIGNS] == TABLE2_L
+    assert all(d["width"] == 3.15 for d in DESIGNS)
+    assert [d["series"] for d in DESIGNS] == ["thickness"] * 7 + ["length"] * 8
+    for d, eta1, eta2 in zip(DESIGNS, TABLE2_ETA1, TABLE2_ETA2, strict=True):
+        # the printed ratios are h/W and L/W of the printed sizes to their 3 decimals (some truncated)
+        assert abs(d["eta1"] - eta1) < 1e-3 and abs(d["eta2"] - eta2) < 1e-3, d["name"]
+        assert math.isclose(d["eta1"], d["thickness"] / 3.15) and math.isclose(d["eta2"], d["length"] / 3.15)
+    for d in DESIGNS[6:]:  # 6.46 m plus whole pairs of 0.65 m fastener pitches: the default layout fits
         k = (d["length"] - 6.46) / 1.3
         assert abs(k - round(k)) < 1e-9
-    for d in DESIGNS:
-        assert d["width"] == 3.15
-        assert math.isclose(d["eta1"], d["thickness"] / 3.15) and math.isclose(d["eta2"], d["length"] / 3.15)
-    assert math.isclose(DESIGNS[0]["eta1"], 0.0634920634920635) and math.isclose(DESIGNS[-1]["eta2"], 7.828571428571428)
+
+
+def test_length_series_runs_p8_p9_p7_p10_to_p15_by_length():
+    sets = DATA["request_sets"]
+    order = ["P8", "P9", "P7", "P10", "P11", "P12", "P13", "P14", "P15"]
+    for name in ("frequency_ratio_length", "size_effect_length"):
+        assert sets[name]["designs"] == order and sets[name]["study"]["labels"] == order
+    assert sets["size_effect_thickness"]["designs"] == [f"P{i}" for i in range(1, 8)]
+    lengths = [SimulationRequest.model_validate(r).track.slab.length for r in sets["size_effect_length"]["requests"]]
+    assert lengths == sorted(lengths) and lengths[2] == 9.06
 
 
 @pytest.mark.parametrize("design", DESIGNS, ids=[d["name"] for d in DESIGNS])
@@ -60,10 +76,12 @@ def test_request_sets_cover_the_figures_and_validate():
         "frequency_ratio_length",
         "size_effect_thickness",
         "size_effect_length",
+        "paper_frequency_ratio",
     }
     models = {"modal_analysis": ModalAnalysisRequest, "simulation": SimulationRequest}
     for name, s in sets.items():
-        assert len(s["requests"]) == len(s["designs"]) == (7 if name.endswith("thickness") else 8)
-        assert s["figures"] == ("13-16" if name.startswith("frequency") else "17-19")
+        n = {"thickness": 7, "length": 9, "ratio": 29}[name.rsplit("_", 1)[1]]
+        assert len(s["requests"]) == len(s["designs"]) == n
+        assert s["figures"] == ("17-19" if name.startswith("size") else "13-16")
         for body in s["requests"]:
             models[s["kind"]].model_validate(body)

@@ -38,7 +38,9 @@ def test_presets_answer_without_keys_and_a_preset_modal_request_runs(embedded):
         assert r.status_code == 200
         body = r.json()
         assert body == presets()
-        assert body["designs"]["reconstructed"] is True and len(body["designs"]["items"]) == 15
+        assert body["designs"]["reconstructed"] is False and len(body["designs"]["items"]) == 15
+        lengths = [d["length"] for d in body["designs"]["items"]]
+        assert lengths[7:] == [6.46, 7.76, 10.36, 11.66, 12.96, 14.26, 19.46, 24.66]  # Table 2 as printed
         p3 = body["designs"]["items"][2]
         assert p3["name"] == "P3" and abs(p3["eta1"] - 0.3 / 3.15) < 1e-15 and abs(p3["eta2"] - 9.06 / 3.15) < 1e-15
         first = body["request_sets"]["frequency_ratio_thickness"]
