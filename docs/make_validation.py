@@ -399,9 +399,10 @@ def main() -> None:
             section_thin_vs_thick(FIG),
             "",
         ]
+        from docs.validation_paper import section_paper_reproduction
         from docs.validation_studies import section_table2_studies
 
-        parts += [section_table2_studies(FIG), ""]
+        parts += [section_table2_studies(FIG), "", section_paper_reproduction(FIG), ""]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
     (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")
