@@ -94,9 +94,10 @@ def _kf_verdict(printed: float, paper: float, default: float, beyond: int) -> tu
         return "reproduced", "-"
     if ok_p:
         return "reproduced by the paper basis only", (
-            f"truncation: 10 functions along the slab miss {beyond} of its first 50 modes, so the paper's "
-            "N-th mode is a shorter wave; the converged value (validated against an independent Ritz model, "
-            "§3–5) is the right k_f"
+            f"truncation and decoupling: 10 functions along the slab miss {beyond} of its first 50 modes (the "
+            "paper's N-th mode is another, often shorter, wave) and the decoupled method drops the couplings "
+            "between beam-function pairs (stiff on twisting modes, §3); the converged value (checked against an "
+            "independent Ritz model, §3–5) is the slab's k_f"
         )
     # Fig. 16(b), η1 = 0.05: the paper's own method and the converged basis agree on k_f(10) ≈ 0.991.
     if abs(paper / 0.991 - 1) < KF_TOL and abs(printed - 0.911) < 1e-9:
@@ -515,14 +516,19 @@ def simulation_trend_rows(runs: dict[tuple[str, str], dict[str, Any]]) -> list[l
             ]
         )
     length = list(dict.fromkeys(n for n, _ in runs if n.endswith("/length")))  # series order P8, P9, P7 … P15
-    if length and all((n, b) in runs for n in length for b in BASES):
-        texts, ok = {}, {}
+    long = {"P13/length", "P14/length", "P15/length"}  # η2 > 4.114
+    if set(length) > long and all((n, b) in runs for n in length for b in BASES):
+        texts, ok, small = {}, {}, []
         for b in BASES:
-            rel = [
-                _rel(_spring(runs[(n, b)], "kirchhoff", "max"), _spring(runs[(n, b)], "mindlin", "max")) for n in length
-            ]
-            texts[b] = ", ".join(f"{n.split('/')[0]} {100 * v:+.1f} %" for n, v in zip(length, rel, strict=True))
-            ok[b] = abs(rel[-1]) < 0.01
+            gap = {
+                n: _rel(_spring(runs[(n, b)], "kirchhoff", "max"), _spring(runs[(n, b)], "mindlin", "max"))
+                for n in length
+            }
+            texts[b] = ", ".join(f"{n.split('/')[0]} {100 * v:+.1f} %" for n, v in gap.items())
+            short_max = max(abs(v) for n, v in gap.items() if n not in long)
+            ok[b] = abs(gap["P15/length"]) < 0.01 and short_max > 2 * max(abs(gap[n]) for n in long)
+            small.append(max(abs(v) for v in gap.values()) < 0.01)
+        verdict = "holds trivially: no gap at any η2" if all(small) and not all(ok.values()) else _holds(ok)
         rows.append(
             [
                 "§5.4 Fig. 19(b): the thin − Mindlin spring-force gap shrinks beyond η2 = 4.114, nearly 0 at "
@@ -531,7 +537,7 @@ def simulation_trend_rows(runs: dict[tuple[str, str], dict[str, Any]]) -> list[l
                 texts["paper"],
                 texts["default"],
                 "-",
-                _holds(ok),
+                verdict,
                 _reason("theories"),
             ]
         )
@@ -623,6 +629,8 @@ def section_paper_reproduction(
     ratio = next((r for r in sim_rows if r[0] == "§5.2 thin / Mindlin max spring force"), None)
     modes = p7_modes_on_springs()
     terms = sims[("P7", "default")]["model"].get("slab_terms") if ("P7", "default") in sims else None
+    used = sorted({tuple(r["model"].get("slab_terms") or ()) for (_, b), r in sims.items() if b == "paper"})
+    paper_terms = ", ".join(" × ".join(map(str, t)) for t in used) or "–"
 
     def fmt_modes(th: str) -> str:
         m = modes[th]
@@ -640,7 +648,7 @@ def section_paper_reproduction(
         "",
         "### Frequency ratios (§5.3, Figs. 13–16: free slabs, first 50 modes, both theories)",
         "",
-        "Verdicts: " + "; ".join(f"{v}: {n}" for v, n in sorted(counts.items())) + f" (tolerance {KF_TOL:.1%}).",
+        "Verdicts: " + "; ".join(f"{v}: {n}" for v, n in sorted(counts.items())) + f" (tolerance {100 * KF_TOL:g} %).",
         "",
         _table(HEADER, kf_rows),
         "",
@@ -666,8 +674,8 @@ def section_paper_reproduction(
         "waves, seed 1, both theories on one sample), once per basis: the thickness series P1–P7 over "
         f"{duration:g} s (so that the 10 Hz band of Fig. 17(d) is resolved: the preset record is 1.27 s), the "
         "length series (P8, P9, P7, P10 … P15) as preset. P7 is the slab of §5.2. The paper basis gives the "
-        f"slabs the decoupled 10 × 10 basis, the default basis of P7 is {terms} coupled. Tolerances: "
-        f"{FORCE_TOL:.0%} for forces and accelerations (1–2 % for ratios), {DB_TOL:g} dB for levels.",
+        f"slabs the decoupled basis {paper_terms}, the default basis of P7 is {terms} coupled. Tolerances: "
+        f"{100 * FORCE_TOL:g} % for forces and accelerations (1–2 % for ratios), {DB_TOL:g} dB for levels.",
         "",
         _table(HEADER, sim_rows),
         "",

@@ -52,7 +52,7 @@ def test_the_section_renders_every_row_with_a_verdict(tmp_path: Path):
     allowed = {"reproduced", "reproduced by the paper basis only", "misprint in the paper", "agrees",
                "agrees with the paper basis only", "agrees with the default basis only", "**differs**",
                "not checkable", "inconsistent in the paper", "holds", "**does not hold**",
-               "holds for the paper basis only", "**not reproduced**"}  # fmt: skip
+               "holds for the paper basis only", "**not reproduced**", "holds trivially: no gap at any η2"}  # fmt: skip
     assert verdicts <= allowed, verdicts - allowed
     # the paper's own two P7 spring forces, from its printed numbers alone
     assert "21.94 vs 18.97 kN | one value | one value | +15.7 % in the paper" in md
