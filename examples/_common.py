@@ -98,9 +98,13 @@ def progress_printer(what: str) -> Callable[[Any], None]:
 
 
 def designs(client: Any, series: str, quick: bool) -> list[dict[str, Any]]:
-    """Table 2 designs of one series (``"thickness"`` P1–P7 or ``"length"`` P8–P15) from the presets;
-    ``quick`` keeps three of them (the first, the middle and the last)."""
-    rows = [d for d in client.presets()["designs"]["items"] if d["series"] == series]
+    """Table 2 designs of one series from the presets, in the series' order: ``"thickness"`` P1–P7, or
+    ``"length"`` P8, P9, P7, P10 … P15 (the paper's length series includes P7); ``quick`` keeps three of
+    them (the first, the middle and the last)."""
+    presets = client.presets()
+    names = presets["request_sets"].get(f"size_effect_{series}", {}).get("designs") or []
+    by_name = {d["name"]: d for d in presets["designs"]["items"]}
+    rows = [by_name[n] for n in names if n in by_name]
     if not rows:
         raise ExampleError(f"GET /v1/presets lists no designs of the {series} series")
     if quick and len(rows) > 3:

@@ -4,6 +4,7 @@ and write figures that decode as images of a sensible size."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -17,8 +18,16 @@ from tests.service.conftest import ROOT, Proc, free_port, service_env, wait_for
 pytestmark = pytest.mark.services
 
 EXAMPLES = ROOT / "examples"
+# The k_f values the paper prints for the slabs of Figs. 13 and 15 (§5.3), which `frequency_ratio.py --quick`
+# computes: with the paper basis it must reproduce each within 0.5 % (measured: 0.32 % at most).
+PAPER_KF = {
+    ("13(a)", 1): 0.998, ("13(a)", 50): 0.882, ("13(c)", 1): 0.985, ("13(c)", 50): 0.550,
+    ("15(a)", 1): 0.998, ("15(a)", 50): 0.904, ("15(b)", 1): 0.998, ("15(b)", 50): 0.783,
+    ("15(c)", 1): 0.998, ("15(c)", 50): 0.652,
+}  # fmt: skip
+KF_LINE = re.compile(r"^k_f Fig\. (\S+) N=(\d+): paper ([\d.]+) \| paper basis ([\d.]+) \| default ([\d.]+)$", re.M)
 SCRIPTS = {
-    "frequency_ratio": ["frequency_ratio.png"],
+    "frequency_ratio": ["frequency_ratio.png", "frequency_ratio_fig16.png"],
     "thin_vs_thick": ["thin_vs_thick_histories.png", "thin_vs_thick_third_octave.png"],
     "size_effect": ["size_effect_spring_force.png", "size_effect_third_octave.png"],
     "hammer_test": ["hammer_test.png"],
@@ -50,6 +59,15 @@ def test_example_quick(service: str, name: str, tmp_path: Path):
     report = f"{name} exited {run.returncode}\nstdout:\n{run.stdout[-4000:]}\nstderr:\n{run.stderr[-4000:]}"
     assert run.returncode == 0, report
     assert "paper" in run.stdout, report  # the comparison table was printed
+    if name == "frequency_ratio":
+        got = {(m[1], int(m[2])): (float(m[3]), float(m[4]), float(m[5])) for m in KF_LINE.finditer(run.stdout)}
+        assert set(got) == set(PAPER_KF), report
+        for key, printed in PAPER_KF.items():
+            shown, paper_basis, default = got[key]
+            assert shown == printed, key
+            assert abs(paper_basis / printed - 1) < 0.005, (key, paper_basis, printed)
+        # the converged basis is well above the paper's k_f(50) of the thick and the narrow slab
+        assert got[("13(c)", 50)][2] > 1.05 * 0.550 and got[("15(c)", 50)][2] > 1.2 * 0.652
 
     import matplotlib.image as mpimg
     import numpy as np
