@@ -46,7 +46,8 @@ def section_table2_studies(fig_dir: Path) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = {name: run_preset_study(name) for name in request_sets()}
+    names = ("frequency_ratio_thickness", "frequency_ratio_length", "size_effect_thickness", "size_effect_length")
+    runs = {name: run_preset_study(name) for name in names}
     checks = []
 
     # Frequency ratios (Figs. 13-16)
@@ -158,11 +159,13 @@ def section_table2_studies(fig_dir: Path) -> str:
         [
             "## 13. The paper's Table 2 studies (frequency ratio, size effect)",
             "",
-            "The preset study bodies of `GET /v1/presets` (`request_sets.<name>.study`, designs P1–P15 reconstructed "
-            "from SPEC §7) run with the code behind `POST /v1/studies` (`solver.studies`: canonical base + "
-            "overrides, the study table and curves), in this process. The simulations are the full passage of the "
-            "default car at 80 km/h over FRA class 6 + short wave (seed 1), both theories on the same sample. "
-            "The paper's own numbers are for orientation (its parameter tables are not available).",
+            "The preset study bodies of `GET /v1/presets` (`request_sets.<name>.study`: the designs P1–P15 of the "
+            "paper's Table 2 as printed, SPEC §7; the length series P8, P9, P7, P10 … P15) run with the code behind "
+            "`POST /v1/studies` (`solver.studies`: canonical base + overrides, the study table and curves), in this "
+            "process, with the default converged basis. The simulations are the full passage of the default car at "
+            "80 km/h over FRA class 6 + short wave (seed 1), both theories on the same sample. The paper's own "
+            'numbers are for orientation (its parameter tables are not available); the section "Reproduction of '
+            'the paper" compares them statement by statement, also as the paper computed them.',
             "",
             _table(["the paper reports", "here", "holds"], checks),
             "",
