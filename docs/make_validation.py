@@ -1,7 +1,7 @@
 """Generate docs/validation.md and its figures: every table is computed here, none is typed by hand.
 
-Run with ``make validation`` (about five minutes on two cores; the independent Legendre reference is
-the slow part).
+Run with ``make validation`` (about five minutes on two cores, the independent Legendre reference the
+slow part, plus about five for "Reproduction of the paper": 58 modal analyses and 30 two-theory runs).
 """
 
 from __future__ import annotations
