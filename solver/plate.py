@@ -205,7 +205,7 @@ PAPER_TERMS = (10, 10)
 def paper_terms(slab: Slab, mindlin: bool = True) -> tuple[int, int]:
     """The basis of the paper's §5.3 ("Nx = 10 and Ny = 10"): 10 beam functions each way, the two rigid ones
     included; for the Mindlin plate no more than the Timoshenko beam has below its cut-off (10 × 8 for a
-    0.5 m slab 3.15 m wide, 10 × 6 at h/W = 0.25).  Used with ``method="decoupled"`` (``basis: "paper"``).
+    0.6 m slab 3.15 m wide, 10 × 6 at h/W = 0.25).  Used with ``method="decoupled"`` (``basis: "paper"``).
 
     It is not converged: 10 functions along a long or thick slab miss some of its first 50 modes, so the
     paper's k_f(50) of such slabs compares a shorter wave than the 50th mode (docs/validation.md)."""
