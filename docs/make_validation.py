@@ -1,7 +1,7 @@
 """Generate docs/validation.md and its figures: every table is computed here, none is typed by hand.
 
-Run with ``make validation`` (about five minutes on two cores; the independent Legendre reference is
-the slow part).
+Run with ``make validation`` (about five minutes on two cores, the independent Legendre reference the
+slow part, plus about five for "Reproduction of the paper": 58 modal analyses and 30 two-theory runs).
 """
 
 from __future__ import annotations
@@ -399,9 +399,10 @@ def main() -> None:
             section_thin_vs_thick(FIG),
             "",
         ]
+        from docs.validation_paper import section_paper_reproduction
         from docs.validation_studies import section_table2_studies
 
-        parts += [section_table2_studies(FIG), ""]
+        parts += [section_table2_studies(FIG), "", section_paper_reproduction(FIG), ""]
         from docs.validation_fidelity import section_transient_and_start
 
         parts += [section_transient_and_start(FIG), ""]
