@@ -80,7 +80,8 @@ CSP = (
     "font-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'; "
     "form-action 'self'"
 )
-# Swagger UI and ReDoc pages load FastAPI's CDN assets and an inline script: no CSP there.
+# The Swagger UI and ReDoc pages (their assets served from here, app/routers/dashboard.py) start with an
+# inline script: no CSP there.
 NO_CSP_PATHS = ("/docs", "/redoc")
 
 

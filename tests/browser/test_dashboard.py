@@ -196,7 +196,7 @@ def test_modal_analysis_from_the_form(server: Server, page: Any) -> None:
     r = server.http.get(png)
     assert r.status_code == 200 and r.headers["content-type"] == "image/png"
     pg.select_option("#ms-mode", index=5)
-    pg.wait_for_function("document.querySelector('#plot-shape .gtitle').textContent.includes('mode 3')")
+    pg.wait_for_function("() => document.querySelector('#plot-shape .gtitle').textContent.includes('mode 3')")
     shot(server, pg, "02-modal-result")
     pg.click('#ms-view button[data-v="surface"]')  # the 3-D view (WebGL)
     pg.wait_for_selector("#plot-shape .gl-container canvas", state="attached")
@@ -220,7 +220,7 @@ def test_simulation_from_the_form(server: Server, page: Any) -> None:
         assert plot_drawn(pg, sel) > 0, sel
     # Mindlin and Kirchhoff are overlaid: two traces in each chart
     pg.wait_for_function(
-        "document.querySelector('#plot-third').data && document.querySelector('#plot-third').data.length === 2"
+        "() => document.querySelector('#plot-third').data && document.querySelector('#plot-third').data.length === 2"
     )
     assert pg.evaluate("document.querySelector('#plot-time').data.length") == 2
     assert pg.evaluate("document.querySelector('#plot-spectrum').data.length") == 2
@@ -231,7 +231,9 @@ def test_simulation_from_the_form(server: Server, page: Any) -> None:
 
     # Another signal and channel: the charts follow
     pg.select_option("#sig-name", "slab_acceleration")
-    pg.wait_for_function("document.querySelector('#plot-time .gtitle').textContent.startsWith('slab acceleration')")
+    pg.wait_for_function(
+        "() => document.querySelector('#plot-time .gtitle').textContent.startsWith('slab acceleration')"
+    )
     assert "m/s^2" in pg.inner_text("#plot-time")
     csv = pg.get_attribute("#sig-downloads a.dl", "href")
     r = server.http.get(csv)
@@ -242,8 +244,8 @@ def test_simulation_from_the_form(server: Server, page: Any) -> None:
 
     # Zoom on the time history: the window is fetched again at full resolution
     pg.evaluate("Plotly.relayout('plot-time', {'xaxis.range[0]': 0.05, 'xaxis.range[1]': 0.06})")
-    pg.wait_for_function("document.querySelector('#plot-time').layout.xaxis.range[1] <= 0.0601")
-    pg.wait_for_function("document.querySelector('#plot-time').data[0].x[0] >= 0.0499")
+    pg.wait_for_function("() => document.querySelector('#plot-time').layout.xaxis.range[1] <= 0.0601")
+    pg.wait_for_function("() => document.querySelector('#plot-time').data[0].x[0] >= 0.0499")
     shot(server, pg, "04-simulation-zoom")
 
 
@@ -260,7 +262,9 @@ def test_impact_test_frf_chart_spans_the_excited_band(server: Server, page: Any)
     assert min(x) > 0 and max(x) < 750
     assert 0 < hi - lo < 6  # decades of |A| shown
     pg.select_option("#sig-name", "hammer_force")
-    pg.wait_for_function("document.querySelector('#plot-spectrum .gtitle').textContent.startsWith('Fourier transform')")
+    pg.wait_for_function(
+        "() => document.querySelector('#plot-spectrum .gtitle').textContent.startsWith('Fourier transform')"
+    )
     assert "N*s" in pg.inner_text("#plot-spectrum")
     shot(server, pg, "05-impact-frf")
 
@@ -331,7 +335,7 @@ def test_table2_thickness_study(server: Server, page: Any) -> None:
     pg.click("#study-table2")
     pg.wait_for_url("**/#/studies/*")
     pg.wait_for_selector("#study-head .badge.st-succeeded", timeout=JOB_TIMEOUT_MS)
-    pg.wait_for_function("document.querySelectorAll('#study-table tbody tr').length >= 2")
+    pg.wait_for_function("() => document.querySelectorAll('#study-table tbody tr').length >= 2")
     curves = pg.eval_on_selector_all("#curves .plot", "els => els.length")
     if curves:
         assert plot_drawn(pg, "#curve-0") > 0
