@@ -129,9 +129,8 @@ def _figures(session: Session, job: Job, result: dict[str, Any]) -> list[tuple[s
         svg = _svg(lambda n=name, k=kind, c=channel: plot_service.signal_plot(session, job, n, k, "svg", c, 900, 380))
         if svg:
             figures.append((f"{name.replace('_', ' ')} ({kind.replace('_', '-')})", svg))
-    frf = getattr(plot_service, "frf_plot", None)  # the FRF figure, where the plots module has one
-    if job.kind == "impact_test" and frf is not None:
-        svg = _svg(lambda: frf(session, job, "svg", 900, 380))
+    if job.kind == "impact_test":
+        svg = _svg(lambda: plot_service.frf_plot(session, job, "svg", 900, 500))
         if svg:
             figures.append(("accelerance FRF", svg))
     return figures

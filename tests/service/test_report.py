@@ -96,7 +96,10 @@ def test_the_report_is_one_self_contained_page(env, name):
     page = _Assets()
     page.feed(r.text)
     assert page.refs == [] and "script" not in page.tags and "link" not in page.tags
-    assert page.tags.count("svg") >= (2 if name != "modal" else 2)  # modal: one mode-shape figure per theory
+    # sim: 5 figures; modal: one mode-shape figure per theory; impact: hammer force, acceleration, FRF
+    assert page.tags.count("svg") >= {"sim": 5, "modal": 2, "impact": 3}[name]
+    if name == "impact":
+        assert "accelerance FRF" in r.text
     text = r.text
     assert job in text and re.search(r"CVFST solver \d+\.\d+", text)
     job_input = client.get(f"/v1/jobs/{job}/input").json()
