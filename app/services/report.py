@@ -146,8 +146,8 @@ def _modal_tables(result: dict[str, Any]) -> str:
                 f"<td class='num'>{m['omega']:.4g}</td><td>{tuple(m['dominant_terms'])}</td>"
                 f"<td class='num'>{_fmt(m.get('vertical_mass_fraction'))}</td></tr>"
             )
-        rigid = ", ".join(f"{f:.4g}" for f in r.get("rigid_frequencies_hz") or [])
-        out.append(f"<h3>{_e(theory)}</h3><p>rigid-body modes [Hz]: {_e(rigid)}</p>" + "".join(rows) + "</table>")
+        rigid = ", ".join(f"{m.get('label') or '?'} {m['frequency_hz']:.4g} Hz" for m in r.get("rigid_modes") or [])
+        out.append(f"<h3>{_e(theory)}</h3><p>rigid-body modes: {_e(rigid)}</p>" + "".join(rows) + "</table>")
     return "".join(out)
 
 

@@ -1002,7 +1002,9 @@ function renderModal(box, job, result) {
         <dt>Basis</dt><dd>${theories.map((t) => `${t}: ${result.results[t].terms.x} × ${result.results[t].terms.y}`).join("; ")}</dd>
         <dt>Method</dt><dd>${esc(r0.method)}</dd>
         <dt>Springs</dt><dd>${springs ? `${springs.count}, Σk = ${num(springs.total_stiffness)} N/m, rigid heave ≈ ${num(springs.rigid_heave_estimate_hz)} Hz` : "none (free slab, FFFF)"}</dd>
-        <dt>Floating-slab (heave) frequency</dt><dd>${fsf}</dd></dl>
+        <dt>Floating-slab (heave) frequency</dt><dd>${fsf}</dd>
+        <dt>Rigid-body modes</dt><dd id="rigid-modes">${theories.map((t) => `${esc(t)}: ${(result.results[t].rigid_modes || [])
+          .map((m) => `${esc(m.label || "?")} ${num(m.frequency_hz)} Hz`).join(", ")}`).join("; ")}</dd></dl>
       <div class="plot-grid"><div class="plot" id="plot-freq"></div><div class="plot" id="plot-ratio"></div></div>
       <details class="table-details" open><summary>Mode table</summary><div class="table-wrap"><table class="grid modes"><thead><tr><th class="num">N</th>
         ${theories.map((t) => `<th class="num">f ${esc(t)} [Hz]</th><th class="num">Ω ${esc(t)}</th><th>(m, n) ${esc(t)}</th>`).join("")}

@@ -79,6 +79,9 @@ def test_the_summary_card_on_screen_equals_the_api(served, browser, kind):
             assert (float(shown) if shown else None) == item["value"], item["key"]
             row_class = page.locator(f'#summary-card tr[data-key="{item["key"]}"]').get_attribute("class")
             assert (f"verdict-{item['verdict']}" in row_class) if item["verdict"] else "verdict" not in row_class
+        if kind == "modal_analysis":
+            rigid = page.inner_text("#rigid-modes")
+            assert all(word in rigid for word in ("heave", "pitch", "roll")), rigid
         OUTPUT.mkdir(exist_ok=True)
         page.screenshot(path=str(OUTPUT / f"result-{kind}.png"), full_page=True)
     finally:

@@ -108,6 +108,9 @@ def test_the_report_is_one_self_contained_page(env, name):
     if name == "modal":
         f1 = client.get(f"/v1/jobs/{job}/result").json()["results"]["mindlin"]["elastic_frequencies_hz"][0]
         assert f"{f1:.4g}" in text
+        assert all(
+            m["label"] in text for m in client.get(f"/v1/jobs/{job}/result").json()["results"]["mindlin"]["rigid_modes"]
+        )
 
 
 def test_another_key_gets_404(env):
