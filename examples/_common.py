@@ -83,9 +83,10 @@ def progress_printer(what: str) -> Callable[[Any], None]:
     last: list[str] = [""]
 
     def show(study: Any) -> None:
-        children = field(study, "children") or []
-        done = sum(field(ch, "status") in ("succeeded", "failed", "cancelled") for ch in children)
-        line = f"{what}: {done}/{len(children)} designs done ({field(study, 'status')})"
+        # The polls are ?view=summary (no children): count from the study's counts.
+        counts = field(study, "counts")
+        done = sum(field(counts, k, 0) for k in ("succeeded", "failed", "cancelled")) if counts else 0
+        line = f"{what}: {done}/{field(study, 'designs', 0)} designs done ({field(study, 'status')})"
         if line != last[0]:
             print(line, file=sys.stderr, flush=True)
             last[0] = line

@@ -59,6 +59,9 @@ def test_example_quick(service: str, name: str, tmp_path: Path):
     report = f"{name} exited {run.returncode}\nstdout:\n{run.stdout[-4000:]}\nstderr:\n{run.stderr[-4000:]}"
     assert run.returncode == 0, report
     assert "paper" in run.stdout, report  # the comparison table was printed
+    # progress lines count the study's designs (they once read "0/0 designs done")
+    totals = [int(m.group(2)) for m in re.finditer(r"(\d+)/(\d+) designs done", run.stderr)]
+    assert not totals or min(totals) > 0, report
     if name == "frequency_ratio":
         got = {(m[1], int(m[2])): (float(m[3]), float(m[4]), float(m[5])) for m in KF_LINE.finditer(run.stdout)}
         assert set(got) == set(PAPER_KF), report
