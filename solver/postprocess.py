@@ -561,7 +561,7 @@ class ThirdOctaveLevels(_AsDict):
     rms : ndarray, shape (n_bands,) or (n_bands, n_channels)
         Band RMS in the signal's unit (square root of the integrated one-sided power).
     level_db : ndarray, same shape as ``rms``
-        ``20 log10(rms / reference)`` dB (−inf for a band with no power).
+        ``20 log10(rms / reference)`` dB (−inf for a band with no power, round-off included: ``round_off``).
     reference : float
         Level reference in the signal's unit (1e-6 m/s² for acceleration, GB 10071).
     dropped : list of dict
