@@ -170,6 +170,7 @@ def section_contact_filter(
     ]
     upper = (bands >= 630) & (bands <= 1000)
     cut_drop = ref["levels"][upper] - cut["levels"][upper]
+    smooth_drop = (ref["levels"] - smooth["levels"])[bands >= 40]
     at250 = {name: _band(r, 250.0) for name, r in (("default", ref), ("modes", cut), ("smooth", smooth))}
     gap250 = min(_band(spec[(s, c)], 250.0) for s in seeds for c in ("none", "hertz")) - PAPER["band250_db"]
     n_slabs = SimulationRequest.model_validate({**base, "speed": SPEED}).track.n_slabs
@@ -251,8 +252,8 @@ def section_contact_filter(
             f"Without the slab modes above 500 Hz the 630–1000 Hz bands fall by {np.nanmin(cut_drop):.1f}–"
             f"{np.nanmax(cut_drop):.1f} dB, while the 250 Hz band stays at {at250['modes']:.1f} dB "
             f"({at250['default']:.1f} dB with them). Without the short wave it is {at250['smooth']:.1f} dB, and "
-            "every band above 40 Hz is about 20 dB lower: the short waves (0.01–1 m) drive the slab above 40 Hz, "
-            "including the 63 Hz peak the paper reports with them.",
+            f"every band from 40 Hz up is at least {np.nanmin(smooth_drop):.0f} dB lower: the short waves "
+            "(0.01–1 m) drive the slab above 40 Hz, including the 63 Hz peak the paper reports with them.",
             "",
             "**Verdict.** "
             f"The filter is physical and leaves every band below {below:g} Hz within 0.1 dB; it lowers the "

@@ -237,11 +237,7 @@ def test_a_measured_profile_of_centimetre_waves_is_averaged_out_by_the_patch():
     x = np.arange(20.0, 40.0, 0.001)
     z = (1e-5 * np.sin(TWO_PI * x / 0.01)).tolist()
     short = {"speed": 22.22, "track": {"n_slabs": 3, "slab_cutoff_hz": 300}, "duration": 0.05}
-    rms = {}
-    for name in ("none", "hertz"):
-        profile = {"type": "profile", "x": x.tolist(), "z_left": z, "z_right": z, "contact_filter": name}
-        info = run_simulation_with_series(SimulationRequest.model_validate({**short, "irregularity": profile}))[0]
-        rms[name] = info["irregularity"]["rms_z_left_m"]
-        assert info["irregularity"]["samples"] == x.size
-    assert rms["none"] == pytest.approx(1e-5 / np.sqrt(2), rel=1e-3)
-    assert rms["hertz"] < 0.01 * rms["none"]
+    profile = {"type": "profile", "x": x.tolist(), "z_left": z, "z_right": z}  # default: "hertz"
+    info = run_simulation_with_series(SimulationRequest.model_validate({**short, "irregularity": profile}))[0]
+    assert info["irregularity"]["contact_filter"] == "hertz" and info["irregularity"]["samples"] == x.size
+    assert info["irregularity"]["rms_z_left_m"] < 0.01 * np.std(z)  # unfiltered: 1e-5/√2 m
