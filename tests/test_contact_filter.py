@@ -192,6 +192,7 @@ def test_filter_lowers_the_wheel_rail_force_spectrum_by_the_squared_gain():
     assert spectra[1][band].sum() < 0.5 * spectra[0][band].sum()
 
 
+@pytest.mark.slow
 def test_default_comes_from_defaults_json_and_the_request_applies_the_static_load_patch():
     from solver.scenarios import run_simulation_with_series
     from solver.track import defaults
@@ -230,6 +231,7 @@ def test_validation_section_generator_quick_version(tmp_path):
     assert "nan" not in md.split("**Against")[0]
 
 
+@pytest.mark.slow
 def test_a_measured_profile_of_centimetre_waves_is_averaged_out_by_the_patch():
     from solver.scenarios import run_simulation_with_series
 
