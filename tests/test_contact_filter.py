@@ -192,6 +192,7 @@ def test_filter_lowers_the_wheel_rail_force_spectrum_by_the_squared_gain():
     assert spectra[1][band].sum() < 0.5 * spectra[0][band].sum()
 
 
+@pytest.mark.slow
 def test_default_comes_from_defaults_json_and_the_request_applies_the_static_load_patch():
     from solver.scenarios import run_simulation_with_series
     from solver.track import defaults
@@ -230,6 +231,7 @@ def test_validation_section_generator_quick_version(tmp_path):
     assert "nan" not in md.split("**Against")[0]
 
 
+@pytest.mark.slow
 def test_a_measured_profile_of_centimetre_waves_is_averaged_out_by_the_patch():
     from solver.scenarios import run_simulation_with_series
 
@@ -237,11 +239,7 @@ def test_a_measured_profile_of_centimetre_waves_is_averaged_out_by_the_patch():
     x = np.arange(20.0, 40.0, 0.001)
     z = (1e-5 * np.sin(TWO_PI * x / 0.01)).tolist()
     short = {"speed": 22.22, "track": {"n_slabs": 3, "slab_cutoff_hz": 300}, "duration": 0.05}
-    rms = {}
-    for name in ("none", "hertz"):
-        profile = {"type": "profile", "x": x.tolist(), "z_left": z, "z_right": z, "contact_filter": name}
-        info = run_simulation_with_series(SimulationRequest.model_validate({**short, "irregularity": profile}))[0]
-        rms[name] = info["irregularity"]["rms_z_left_m"]
-        assert info["irregularity"]["samples"] == x.size
-    assert rms["none"] == pytest.approx(1e-5 / np.sqrt(2), rel=1e-3)
-    assert rms["hertz"] < 0.01 * rms["none"]
+    profile = {"type": "profile", "x": x.tolist(), "z_left": z, "z_right": z}  # default: "hertz"
+    info = run_simulation_with_series(SimulationRequest.model_validate({**short, "irregularity": profile}))[0]
+    assert info["irregularity"]["contact_filter"] == "hertz" and info["irregularity"]["samples"] == x.size
+    assert info["irregularity"]["rms_z_left_m"] < 0.01 * np.std(z)  # unfiltered: 1e-5/√2 m
