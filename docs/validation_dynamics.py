@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 
 import matplotlib.pyplot as plt
@@ -19,7 +20,13 @@ from solver.dynamics import (
     zhai_integrate,
 )
 from solver.impact import HalfSine, hammer_test
-from solver.irregularity import TrackIrregularity, fra_spectra, random_irregularity, short_wave_spectrum
+from solver.irregularity import (
+    TrackIrregularity,
+    contact_filtered,
+    fra_spectra,
+    random_irregularity,
+    short_wave_spectrum,
+)
 from solver.postprocess import third_octave_levels
 from solver.simulation import simulate
 from solver.track import FloatingSlabTrack, SpringParameters, TrackModel
@@ -150,10 +157,12 @@ def section_integrator() -> str:
             "",
             _table(["seed", "peak of", "Δt = 2.5e-5 s", "Δt = 1e-4 s, diff %", "Δt = 5e-5 s, diff %"], rows),
             "",
-            "The errors fall about fourfold per halving (Zhai's method is second order). Spring and fastener "
-            "forces are converged to < 1 % at the default Δt = 1e-4 s; the wheel-rail force and the slab "
+            "The errors fall about fourfold per halving (Zhai's method is second order). This table is the raw "
+            'integrator on the unfiltered point-contact irregularity (`contact_filter: "none"`): spring and '
+            "fastener forces are converged to < 1 % at Δt = 1e-4 s; the wheel-rail force and the slab "
             "acceleration, driven by the 1 cm short waves (about 2.2 kHz at 80 km/h), can be a few percent off "
-            "at 1e-4 s and are within 1 % at 5e-5 s: use `time_step: 5e-5` for their peaks.",
+            'at 1e-4 s and are within 1 % at 5e-5 s, the default step. The section "Contact filter and time '
+            'step" repeats the study with the default contact filter.',
         ]
     )
 
@@ -217,12 +226,17 @@ def section_hammer() -> str:
 
 
 def section_thin_vs_thick(fig_dir) -> str:
-    irr = random_irregularity(100.0, 0.0025, class_=6, short_wave=True, seed=1)
+    # The request defaults: the irregularity seen through the Hertz contact patch of the static wheel load,
+    # and simulate()'s default time step.
+    car = Vehicle()
+    semi_axis = ContactParameters(wheel_radius=car.params.R0).semi_axes(car.static_wheel_load)[0]
+    irr = contact_filtered(random_irregularity(100.0, 0.0025, class_=6, short_wave=True, seed=1), semi_axis)
     runs = {}
     for theory in ("mindlin", "kirchhoff"):
-        runs[theory] = simulate(Vehicle(), FloatingSlabTrack(theory=theory), 22.22, irr)
+        runs[theory] = simulate(car, FloatingSlabTrack(theory=theory), 22.22, irr)
+    step = inspect.signature(simulate).parameters["time_step"].default
     dec = {
-        theory: simulate(Vehicle(), FloatingSlabTrack(theory=theory, method="decoupled"), 22.22, irr)
+        theory: simulate(car, FloatingSlabTrack(theory=theory, method="decoupled"), 22.22, irr)
         .signals["spring_force"]
         .data.max()
         / 1e3
@@ -287,7 +301,8 @@ def section_thin_vs_thick(fig_dir) -> str:
             "## 12. Thin versus thick plate: the reference case",
             "",
             "Metro-b car at 80 km/h over 8 slabs (9.06 × 3.15 × 0.5 m) with FRA class 6 + short-wave "
-            "irregularity (seed 1), Δt = 1e-4 s, signals of slab 4 (spring forces: the 26 springs; slab "
+            f"irregularity (seed 1) through the Hertz contact filter, Δt = {step:g} s, signals of slab 4 (spring "
+            "forces: the 26 springs; slab "
             "acceleration: mid-slab under the left rail). The paper's parameter tables are not available, so its "
             "numbers are for orientation only (* derived from the paper's relative statements: thin-plate max / "
             "mean spring force 7.78 % / 6.78 % above Mindlin; Mindlin slab acceleration 1.11 × thin).",
@@ -305,8 +320,9 @@ def section_thin_vs_thick(fig_dir) -> str:
             "is set by the slab's rigid-body response on the springs (10-13 Hz) and its first bending mode "
             "(23.5 Hz Mindlin, 23.8 Hz thin, 1.1 % apart), where the two theories hardly differ; we could not "
             "find what produces the paper's difference. The peak slab acceleration comes from content above "
-            "500 Hz excited by the unfiltered 1 cm short waves (no contact-patch filter), which likely "
-            "explains a peak three times the paper's.",
+            "500 Hz: the slab's own modes there, driven by 2-4 cm short waves that the contact filter passes "
+            '(the section "Contact filter and time step" takes it apart); the paper\'s short-wave input and '
+            "slab modes are not stated, so its 5.29 m/s² cannot be checked further.",
             "",
             "![histories](figures/thin_vs_thick_histories.png)",
             "",
