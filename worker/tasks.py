@@ -321,8 +321,13 @@ def _reaper_loop() -> None:
             reap_once()
         except Exception as exc:  # database or broker away: try again next period
             log.warning("reaper pass failed: %r", exc)
-        depth = broker_depth()
-        if watch.observe(_idle(), depth, time.monotonic()):
+        try:
+            depth = broker_depth()
+            stalled = watch.observe(_idle(), depth, time.monotonic())
+        except Exception as exc:  # the watch must never stop the reaper
+            log.warning("consume watch failed: %r", exc)
+            stalled = False
+        if stalled:
             _exit_for_restart(f"idle for {s.consume_stall_seconds:g} s while the queue holds {depth} message(s)")
             return
         _stop_reaper.wait(s.reaper_seconds)

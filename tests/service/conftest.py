@@ -421,3 +421,26 @@ def running_stack(env: dict[str, str], tmp: Path, workers: int = 1) -> Iterator[
         yield s
     finally:
         s.close()
+
+
+@contextmanager
+def serve_stack(env: dict[str, str], tmp: Path, headers: dict[str, str] | None = None) -> Iterator[Stack]:
+    """``cvfst serve`` (the embedded layout: the API and its supervised worker from one command), healthy."""
+    s = Stack(env, tmp, free_port())
+    s.http.headers.update(headers or {})
+    cvfst = str(Path(sys.executable).with_name("cvfst"))
+    s.api = Proc([cvfst, "serve", "--host", "127.0.0.1", "--port", str(s.port)], env, tmp / "serve.log")
+    try:
+        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"cvfst serve\n{s.api.tail()}")
+        yield s
+    finally:
+        s.close()
+
+
+def fault_report(layout: str, fault: str, jobs: list[dict[str, Any]], recovery: float) -> dict[str, int]:
+    """Jobs submitted / succeeded / lost / run twice after a fault, printed with the recovery time."""
+    succeeded = sum(j["status"] == "succeeded" for j in jobs)
+    twice = sum(j["attempts"] > 1 for j in jobs)
+    numbers = {"submitted": len(jobs), "succeeded": succeeded, "lost": len(jobs) - succeeded, "run_twice": twice}
+    print(f"\n[fault] {layout} / {fault}: {numbers}, recovery {recovery:.1f} s")
+    return numbers

@@ -8,13 +8,16 @@ worker notices that it is idle while its queue holds messages and exits, and its
 
 from __future__ import annotations
 
+import os
+import signal
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
-from .conftest import FAST_TIMINGS, Stack, running_stack, service_env, wait_for
+from .conftest import FAST_TIMINGS, Stack, fault_report, running_stack, serve_stack, service_env, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(240)]
 TERMINAL = {"succeeded", "failed", "cancelled"}
@@ -61,14 +64,6 @@ def stack(pg_server, redis_server, tmp_path_factory: pytest.TempPathFactory) -> 
         yield s
 
 
-def report(layout: str, fault: str, jobs: list[dict], recovery: float) -> dict[str, int]:
-    succeeded = sum(j["status"] == "succeeded" for j in jobs)
-    twice = sum(j["attempts"] > 1 for j in jobs)
-    numbers = {"submitted": len(jobs), "succeeded": succeeded, "lost": len(jobs) - succeeded, "run_twice": twice}
-    print(f"\n[fault] {layout} / {fault}: {numbers}, recovery {recovery:.1f} s")
-    return numbers
-
-
 def test_redis_sigkill_while_workers_are_busy_every_job_finishes(stack: Stack, redis_server):
     with Supervisor(stack) as sup:
         jobs = [stack.submit("/v1/sleeps", {"seconds": 2.0, "steps": 20, "tag": f"busy-{k}"}) for k in range(8)]
@@ -82,7 +77,7 @@ def test_redis_sigkill_while_workers_are_busy_every_job_finishes(stack: Stack, r
         back = time.monotonic()
         done = [stack.wait_status(j["id"], TERMINAL, 120) for j in jobs]
         recovery = time.monotonic() - back
-        numbers = report("production", "Redis SIGKILL + restart, workers busy", done, recovery)
+        numbers = fault_report("production", "Redis SIGKILL + restart, workers busy", done, recovery)
         print(f"[fault] worker restarts by the supervisor: {sup.restarts}")
     assert numbers["succeeded"] == len(jobs), (done, stack.logs())
     assert numbers["run_twice"] == 0, done
@@ -90,3 +85,38 @@ def test_redis_sigkill_while_workers_are_busy_every_job_finishes(stack: Stack, r
     wait_for(lambda: stack.http.get("/health").status_code == 200, 60, 0.5, what="health after the fault")
     # The bound: re-send (4 s) + stall detection (4 s) + restart + 8 × 2 s of work on 2 workers, with slack.
     assert recovery < 60, recovery
+
+
+def _children_of_serve(serve_pid: int) -> list[int]:
+    """The worker processes started by ``cvfst serve`` (they carry CVFST_PARENT_PID=<its pid>)."""
+    entry = f"CVFST_PARENT_PID={serve_pid}".encode()
+    pids = []
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            if entry in (d / "environ").read_bytes().split(b"\0"):
+                pids.append(int(d.name))
+        except OSError:
+            continue
+    return pids
+
+
+def test_embedded_serve_restarts_a_worker_that_exits(tmp_path: Path):
+    """``cvfst serve`` is the embedded layout's supervisor: a worker that exits (here SIGKILLed with its
+    pool, mid-job) is restarted, and the job it was running is recovered and finishes."""
+    env = service_env(var_dir=str(tmp_path / "var"), test_scenarios="1", **FAST_TIMINGS)
+    with serve_stack(env, tmp_path) as s:
+        job = s.submit("/v1/sleeps", {"seconds": 3.0, "steps": 30, "tag": "serve-kill"})
+        s.wait_status(job["id"], {"running"}, 30)
+        old = _children_of_serve(s.api.popen.pid)
+        assert old, s.api.tail()
+        for pid in old:
+            os.kill(pid, signal.SIGKILL)
+        killed = time.monotonic()
+        later = s.submit("/v1/sleeps", {"seconds": 0.5, "tag": "after-kill"})
+        done = [s.wait_status(j["id"], TERMINAL, 90) for j in (job, later)]
+        recovery = time.monotonic() - killed
+        numbers = fault_report("embedded", "worker SIGKILLed mid-job (cvfst serve restarts it)", done, recovery)
+        assert "worker exited with" in s.api.log_path.read_text(errors="replace")
+        assert set(_children_of_serve(s.api.popen.pid)).isdisjoint(old)
+    assert numbers["succeeded"] == 2, done
+    assert done[0]["attempts"] == 2 and done[1]["attempts"] == 1, done  # the killed attempt, then one more

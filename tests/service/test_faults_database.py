@@ -9,39 +9,16 @@ from __future__ import annotations
 
 import re
 import sqlite3
-import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
-from .conftest import FAST_TIMINGS, Proc, Stack, free_port, running_stack, service_env, wait_for
+from .conftest import FAST_TIMINGS, Stack, fault_report, running_stack, serve_stack, service_env, wait_for
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(300)]
 TERMINAL = {"succeeded", "failed", "cancelled"}
-
-
-def report(layout: str, fault: str, jobs: list[dict], recovery: float) -> dict[str, int]:
-    succeeded = sum(j["status"] == "succeeded" for j in jobs)
-    twice = sum(j["attempts"] > 1 for j in jobs)
-    numbers = {"submitted": len(jobs), "succeeded": succeeded, "lost": len(jobs) - succeeded, "run_twice": twice}
-    print(f"\n[fault] {layout} / {fault}: {numbers}, recovery {recovery:.1f} s")
-    return numbers
-
-
-@contextmanager
-def serve_stack(env: dict[str, str], tmp: Path) -> Iterator[Stack]:
-    """``cvfst serve`` (the embedded layout: API and its supervised worker in one command)."""
-    s = Stack(env, tmp, free_port())
-    cvfst = str(Path(sys.executable).with_name("cvfst"))
-    s.api = Proc([cvfst, "serve", "--host", "127.0.0.1", "--port", str(s.port)], env, tmp / "serve.log")
-    try:
-        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"cvfst serve\n{s.api.tail()}")
-        yield s
-    finally:
-        s.close()
 
 
 # --------------------------------------------------------------------------------------------------
@@ -86,7 +63,7 @@ def test_postgres_crash_jobs_wait_and_run_once_api_answers_503(prod: Stack, pg_s
     back = time.monotonic()
     done = [prod.wait_status(j["id"], TERMINAL, 120) for j in jobs]
     recovery = time.monotonic() - back
-    numbers = report("production", "PostgreSQL SIGKILL for 15 s, workers busy", done, recovery)
+    numbers = fault_report("production", "PostgreSQL SIGKILL for 15 s, workers busy", done, recovery)
     print(f"[fault] API answers during the outage: {sorted(set(answers))}")
     assert {code for code, _ in answers} == {503}, answers
     assert all(after is not None and float(after) > 0 for _, after in answers), answers
@@ -126,7 +103,7 @@ def test_sqlite_write_lock_does_not_requeue_the_running_job(tmp_path: Path):
         done = s.wait_status(job["id"], TERMINAL, 90)
         recovery = time.monotonic() - released
         fault = f"SQLite write lock held {released - locked:.0f} s, job running"
-        numbers = report("embedded", fault, [done], recovery)
+        numbers = fault_report("embedded", fault, [done], recovery)
         log = s.api.log_path.read_text(errors="replace")
     assert numbers["succeeded"] == 1 and done["attempts"] == 1, (done, log[-3000:])
     assert not re.search(rf"re-queued \(no heartbeat[^;]*{job['id']}", log), log[-3000:]

@@ -5,36 +5,20 @@ answer (none a 500), and a request that waits holds no database connection while
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import Counter
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
 import pytest
 
-from .conftest import FAST_TIMINGS, Proc, Stack, free_port, running_stack, service_env, wait_for
+from .conftest import FAST_TIMINGS, Stack, running_stack, serve_stack, service_env
 
 pytestmark = [pytest.mark.services, pytest.mark.slow, pytest.mark.timeout(300)]
 KEY = "storm-key"
 AUTH = {"Authorization": f"Bearer {KEY}"}
 N_READS, N_HEALTH, N_WAITS = 120, 120, 30
-
-
-@contextmanager
-def serve_stack(env: dict[str, str], tmp: Path) -> Iterator[Stack]:
-    s = Stack(env, tmp, free_port())
-    s.http.headers.update(AUTH)
-    cvfst = str(Path(sys.executable).with_name("cvfst"))
-    s.api = Proc([cvfst, "serve", "--host", "127.0.0.1", "--port", str(s.port)], env, tmp / "serve.log")
-    try:
-        wait_for(lambda: s.http.get("/health").status_code == 200, 60, 0.3, what=f"cvfst serve\n{s.api.tail()}")
-        yield s
-    finally:
-        s.close()
 
 
 def storm(stack: Stack, layout: str) -> None:
@@ -81,5 +65,5 @@ def test_connection_storm_production(pg_server, redis_server, tmp_path: Path):
 
 def test_connection_storm_embedded(tmp_path: Path):
     env = service_env(var_dir=str(tmp_path / "var"), test_scenarios="1", api_keys=KEY, **FAST_TIMINGS)
-    with serve_stack(env, tmp_path) as s:
+    with serve_stack(env, tmp_path, AUTH) as s:
         storm(s, "embedded")
