@@ -166,3 +166,21 @@ def test_heartbeat_goes_on_while_the_result_is_stored(client, monkeypatch):
     assert tasks.run_job(job["id"]) == "succeeded"
     ((before, during),) = seen
     assert during > before, seen
+
+
+def test_claim_with_the_database_away_past_the_budget_gives_the_message_back(client, monkeypatch):
+    """The task does not ack a message it could not claim: it raises Celery's Reject(requeue=True)."""
+    from celery.exceptions import Reject
+
+    from worker import state, tasks
+
+    from .conftest import reset_settings
+
+    job = client.post("/v1/sleeps", json={"seconds": 0, "tag": "claim-away"}).json()
+    monkeypatch.setenv("CVFST_DB_RETRY_SECONDS", "0.5")
+    reset_settings()
+    monkeypatch.setattr(state, "claim", lambda *a, **k: refuse())
+    with pytest.raises(Reject) as rejected:
+        tasks.run_job(job["id"])
+    assert rejected.value.requeue is True
+    assert client.get(f"/v1/jobs/{job['id']}").json()["status"] == "queued"
