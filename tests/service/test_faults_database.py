@@ -69,8 +69,9 @@ def test_postgres_crash_jobs_wait_and_run_once_api_answers_503(prod: Stack, pg_s
     assert all(after is not None and float(after) > 0 for _, after in answers), answers
     assert numbers["succeeded"] == len(jobs), (done, prod.logs())
     assert numbers["run_twice"] == 0, done
-    # The queued jobs kept their messages: they ran on the workers' own retries, long before a re-send.
-    assert recovery < REQUEUE_SECONDS / 2, recovery
+    # The queued jobs kept their messages (the workers waited the outage out): the reaper re-sent none.
+    resends = [line for w in prod.workers for line in w.tail(10_000).splitlines() if "sent to the broker" in line]
+    assert not [line for line in resends for j in jobs if j["id"] in line.split("sent to the broker")[1]], resends
 
 
 # --------------------------------------------------------------------------------------------------

@@ -184,3 +184,20 @@ def test_claim_with_the_database_away_past_the_budget_gives_the_message_back(cli
         tasks.run_job(job["id"])
     assert rejected.value.requeue is True
     assert client.get(f"/v1/jobs/{job['id']}").json()["status"] == "queued"
+
+
+def test_exhausted_pool_answers_503_fast_not_500_after_30s(settings_env, monkeypatch):
+    from app.db import get_engine
+
+    from .conftest import make_client
+
+    with make_client(monkeypatch, CVFST_API_THREADS="1", CVFST_DB_POOL_TIMEOUT="0.2") as c:
+        engine = get_engine()
+        held = [engine.connect() for _ in range(engine.pool.size() + 5)]  # pool_size 1 + max_overflow 5
+        try:
+            r = c.get("/v1/jobs")  # waits the pool timeout (0.2 s), then answers
+        finally:
+            for conn in held:
+                conn.close()
+        assert r.status_code == 503 and float(r.headers["Retry-After"]) > 0, r.text
+        assert c.get("/v1/jobs").status_code == 200
