@@ -305,7 +305,9 @@ def _exit_for_restart(reason: str) -> None:
     fresh one: a warm shutdown, and a hard exit if that does not finish."""
     log.critical("%s; exiting so that the supervisor restarts this worker", reason)
     _not_consuming.set()
-    threading.Timer(30.0, lambda: os._exit(3)).start()
+    hard_exit = threading.Timer(30.0, lambda: os._exit(3))
+    hard_exit.daemon = True  # must not itself hold up a warm shutdown that finishes
+    hard_exit.start()
     os.kill(os.getpid(), signal.SIGTERM)
 
 
