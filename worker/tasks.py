@@ -305,7 +305,9 @@ def _exit_for_restart(reason: str) -> None:
     fresh one: a warm shutdown, and a hard exit if that does not finish."""
     log.critical("%s; exiting so that the supervisor restarts this worker", reason)
     _not_consuming.set()
-    threading.Timer(30.0, lambda: os._exit(3)).start()
+    hard_exit = threading.Timer(30.0, lambda: os._exit(3))
+    hard_exit.daemon = True  # must not itself hold up a warm shutdown that finishes
+    hard_exit.start()
     os.kill(os.getpid(), signal.SIGTERM)
 
 
@@ -321,8 +323,13 @@ def _reaper_loop() -> None:
             reap_once()
         except Exception as exc:  # database or broker away: try again next period
             log.warning("reaper pass failed: %r", exc)
-        depth = broker_depth()
-        if watch.observe(_idle(), depth, time.monotonic()):
+        try:
+            depth = broker_depth()
+            stalled = watch.observe(_idle(), depth, time.monotonic())
+        except Exception as exc:  # the watch must never stop the reaper
+            log.warning("consume watch failed: %r", exc)
+            stalled = False
+        if stalled:
             _exit_for_restart(f"idle for {s.consume_stall_seconds:g} s while the queue holds {depth} message(s)")
             return
         _stop_reaper.wait(s.reaper_seconds)
