@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint run bench validation clean
+.PHONY: install test lint run bench validation clean mutation
 
 install: $(STAMP)
 
@@ -33,6 +33,14 @@ bench: install
 
 validation: install
 	$(BIN)/python docs/make_validation.py
+
+# Mutation testing (mutmut; what and with which tests: [tool.mutmut] in pyproject.toml). Not part of `make test`:
+# ~10 min on one core. MUTATION_BUDGET (s) bounds the run; the survivors so far are listed either way.
+MUTATION_BUDGET ?= 1800
+mutation: install
+	rm -rf mutants
+	-timeout $(MUTATION_BUDGET) $(BIN)/mutmut run --max-children 1
+	$(BIN)/mutmut results
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

@@ -48,11 +48,7 @@ class ContactParameters:
     @property
     def hertz_constant(self) -> float:
         """G in m/N^(2/3) such that P = (δZ/G)^(3/2)."""
-        if self.tread == "conical":
-            return 4.57 * self.wheel_radius**-0.149 * 1e-8
-        if self.tread == "worn":
-            return 3.86 * self.wheel_radius**-0.115 * 1e-8
-        raise ValueError(f"tread must be 'conical' or 'worn', got {self.tread!r}")
+        return _hertz_constant(self.tread, self.wheel_radius)
 
     @property
     def shear_modulus(self) -> float:
@@ -61,26 +57,39 @@ class ContactParameters:
     @cached_property
     def _creep_at_unit_load(self) -> np.ndarray:
         """Kalker coefficients (f11, f22, f23, f33) at N = 1 N; they scale as N^(2/3, 2/3, 1, 4/3)."""
-        d = _contact_defaults()
-        # Curvature sums: rolling radius of the wheel (longitudinal) and rail crown (transverse);
-        # the conical tread and the straight rail have no curvature in the other planes.
-        rho_x, rho_y = 1 / self.wheel_radius, 1 / self.rail_crown_radius
-        a_plus_b = 0.5 * (rho_x + rho_y)
-        theta = np.degrees(np.arccos(abs(rho_x - rho_y) / (rho_x + rho_y)))
-        m = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_m"]["value"])
-        n = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_n"]["value"])
-        k = 2 * (1 - self.poisson_ratio**2) / (np.pi * self.youngs_modulus)  # k_wheel + k_rail
-        scale = (3 * np.pi * k / (4 * a_plus_b)) ** (1 / 3)
-        # The larger semi-axis lies along the smaller curvature sum.
-        a_long, b_lat = (m * scale, n * scale) if rho_x < rho_y else (n * scale, m * scale)
-        if a_long >= b_lat:
-            table, g = d["kalker_nu0p3_a_gt_b"]["value"], b_lat / a_long
-        else:
-            table, g = d["kalker_nu0p3_b_gt_a"]["value"], a_long / b_lat
-        gs = d["kalker_nu0p3_g"]["value"]
-        c11, c22, c23, c33 = (np.interp(g, gs, table[key]) for key in ("C11", "C22", "C23", "C33"))
-        G, ab = self.shear_modulus, a_long * b_lat
-        return np.array([G * ab * c11, G * ab * c22, G * ab**1.5 * c23, G * ab**2 * c33])
+        return _kalker_at_unit_load(self)
+
+
+def _hertz_constant(tread: str, wheel_radius: float) -> float:
+    if tread == "conical":
+        return 4.57 * wheel_radius**-0.149 * 1e-8
+    if tread == "worn":
+        return 3.86 * wheel_radius**-0.115 * 1e-8
+    raise ValueError(f"tread must be 'conical' or 'worn', got {tread!r}")
+
+
+def _kalker_at_unit_load(params: ContactParameters) -> np.ndarray:
+    """:attr:`ContactParameters._creep_at_unit_load` (a plain function: mutation testing skips decorated methods)."""
+    d = _contact_defaults()
+    # Curvature sums: rolling radius of the wheel (longitudinal) and rail crown (transverse);
+    # the conical tread and the straight rail have no curvature in the other planes.
+    rho_x, rho_y = 1 / params.wheel_radius, 1 / params.rail_crown_radius
+    a_plus_b = 0.5 * (rho_x + rho_y)
+    theta = np.degrees(np.arccos(abs(rho_x - rho_y) / (rho_x + rho_y)))
+    m = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_m"]["value"])
+    n = np.interp(theta, d["hertz_theta_deg"]["value"], d["hertz_n"]["value"])
+    k = 2 * (1 - params.poisson_ratio**2) / (np.pi * params.youngs_modulus)  # k_wheel + k_rail
+    scale = (3 * np.pi * k / (4 * a_plus_b)) ** (1 / 3)
+    # The larger semi-axis lies along the smaller curvature sum.
+    a_long, b_lat = (m * scale, n * scale) if rho_x < rho_y else (n * scale, m * scale)
+    if a_long >= b_lat:
+        table, g = d["kalker_nu0p3_a_gt_b"]["value"], b_lat / a_long
+    else:
+        table, g = d["kalker_nu0p3_b_gt_a"]["value"], a_long / b_lat
+    gs = d["kalker_nu0p3_g"]["value"]
+    c11, c22, c23, c33 = (np.interp(g, gs, table[key]) for key in ("C11", "C22", "C23", "C33"))
+    G, ab = params.shear_modulus, a_long * b_lat
+    return np.array([G * ab * c11, G * ab * c22, G * ab**1.5 * c23, G * ab**2 * c33])
 
 
 def hertz_force(dz: np.ndarray, G: float) -> np.ndarray:

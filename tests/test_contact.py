@@ -94,3 +94,51 @@ def test_saturation_at_its_limits():
     # no normal load: no tangential force
     out = saturate(np.array([1e3]), np.array([1e3]), np.array([1.0]), np.array([0.0]), mu)
     np.testing.assert_array_equal(np.concatenate(out), 0.0)
+
+
+def test_saturation_of_tiny_loads_and_of_a_pure_spin_moment():
+    """The law holds at any load, however small (a wheel lifting off passes through μN < 1 N), and the spin moment
+    alone (no creep force) is not scaled: β → 0 gives the ratio 1; without a normal load everything vanishes."""
+    mu = 0.3
+    N = 0.5 / mu  # μN = 0.5 N
+    fx, fy, _ = saturate(np.array(0.9), np.array(0.0), np.array(0.0), np.array(N), mu)
+    beta = 0.9 / 0.5
+    assert float(fx) == pytest.approx(0.5 * (beta - beta**2 / 3 + beta**3 / 27), rel=1e-12)
+    fx, _, _ = saturate(np.array(0.01), np.array(0.0), np.array(0.0), np.array(N), mu)
+    assert float(fx) == pytest.approx(0.01 * (1 - 0.02 / 3 + 0.02**2 / 27), rel=1e-12)
+    _, _, mz = saturate(np.array(0.0), np.array(0.0), np.array(5.0), np.array(1e4), mu)
+    assert float(mz) == 5.0
+    _, _, mz = saturate(np.array(0.0), np.array(0.0), np.array(5.0), np.array(0.0), mu)
+    assert float(mz) == 0.0
+
+
+def test_kalker_coefficients_scale_with_the_contact_size():
+    """At a fixed load the Hertz semi-axes scale as E^(-1/3) (g unchanged), so f11, f22 = G a b C ∝ E^(1/3),
+    f23 = G (ab)^(3/2) C23 ∝ E^0 and f33 = G (ab)² C33 ∝ E^(-1/3)."""
+    soft = np.array(creep_coefficients(np.array(70e3), ContactParameters(youngs_modulus=1e11)), dtype=float)
+    stiff = np.array(creep_coefficients(np.array(70e3), ContactParameters(youngs_modulus=8e11)), dtype=float)
+    np.testing.assert_allclose(stiff / soft, [2.0, 2.0, 1.0, 0.5], rtol=1e-12)  # 8^(1/3), 8^(1/3), 1, 8^(-1/3)
+
+
+def test_kalker_coefficients_follow_the_orientation_of_the_contact_ellipse():
+    """Kalker's table: C11/C22 falls steadily as the ellipse lengthens along the rolling direction (ν = 0.25:
+    1.31 at a/b = 0.1, 1.12 at g = 1, 0.91 at b/a = 0.1).  The wheel's 0.42 m rolling radius against a 0.30 m rail
+    crown gives an ellipse longer along the rail (ratio below the circular contact's); a 0.60 m crown one longer
+    across it (above); a crown just above the wheel radius is nearly circular (the same coefficients)."""
+
+    def ratio(crown):
+        f11, f22, _, _ = creep_coefficients(np.array(70e3), ContactParameters(rail_crown_radius=crown))
+        return float(f11 / f22)
+
+    circular = ratio(0.42)
+    assert circular == pytest.approx((4.12 + 0.2 * (5.20 - 4.12)) / (3.67 + 0.2 * (3.98 - 3.67)), rel=1e-3)
+    assert ratio(0.30) < circular < ratio(0.60)
+    near = np.array(creep_coefficients(np.array(70e3), ContactParameters(rail_crown_radius=0.43)), dtype=float)
+    exact = np.array(creep_coefficients(np.array(70e3), ContactParameters(rail_crown_radius=0.42)), dtype=float)
+    np.testing.assert_allclose(near[:3], exact[:3], rtol=1e-2)  # measured 0.5 %
+    assert near[3] == pytest.approx(exact[3], rel=6e-2)  # C33 varies fastest near g = 1: measured 2.9 %
+
+
+def test_an_unknown_tread_is_named():
+    with pytest.raises(ValueError, match="tread must be 'conical' or 'worn', got 'flat'"):
+        _ = ContactParameters(tread="flat").hertz_constant

@@ -135,4 +135,4 @@ def test_wheel_force_spectrum_shows_the_fastener_passing_frequency(passage):
         band = (freq > 0.6 * f_pass) & (freq < 3 * f_pass)
         peak = freq[band][np.argmax(spectrum[band])]
         assert abs(peak - f_pass) <= freq[1], (w, peak, f_pass)
-        assert spectrum[band].max() > 5 * np.median(spectrum[band])
+        assert spectrum[band].max() > 100 * np.median(spectrum[band])  # measured 1600-4300
