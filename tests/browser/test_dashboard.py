@@ -92,9 +92,9 @@ def browser(server: Server) -> Iterator[Any]:
 
 @pytest.fixture
 def page(browser: Any, server: Server) -> Iterator[Any]:
-    # bypass_csp: Playwright's wait_for_function polls its string predicate with eval(), which the
-    # dashboard's CSP forbids; the CSP itself is checked in tests/service/test_faults_input.py.
-    context = browser.new_context(viewport={"width": 1500, "height": 1000}, base_url=server.url, bypass_csp=True)
+    # The pages run under the dashboard's own CSP (no bypass), so a script the CSP forbids fails here; the
+    # waits are written as functions because Playwright evaluates string predicates with eval().
+    context = browser.new_context(viewport={"width": 1500, "height": 1000}, base_url=server.url)
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda exc: errors.append(str(exc)))
@@ -350,7 +350,7 @@ def test_api_key_is_asked_for_and_kept(browser: Any, tmp_path: Path) -> None:
     env = service_env(var_dir=str(tmp_path / "var"), api_keys="dash-key-1,other-key")
     api = start_api(env, tmp_path / "api.log", port)  # no worker: a submitted job stays queued
     url = f"http://127.0.0.1:{port}"
-    context = browser.new_context(viewport={"width": 1500, "height": 1000}, base_url=url, bypass_csp=True)
+    context = browser.new_context(viewport={"width": 1500, "height": 1000}, base_url=url)
     try:
         pg = context.new_page()
         pg.set_default_timeout(20_000)
