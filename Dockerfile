@@ -3,6 +3,7 @@ FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
+    NUMBA_CACHE_DIR=/app/numba-cache \
     PIP_NO_CACHE_DIR=1 \
     OMP_NUM_THREADS=1 \
     OPENBLAS_NUM_THREADS=1 \
@@ -21,9 +22,12 @@ COPY worker ./worker
 COPY migrations ./migrations
 COPY alembic.ini ./
 # Editable, so that app.migrate finds alembic.ini and migrations/ next to the code in /app.
+# The Numba kernels are compiled into the image (NUMBA_CACHE_DIR, writable by the service user), so that
+# neither a worker nor the first job compiles them.
 RUN pip install --no-deps -e . \
     && useradd --create-home --uid 10001 cvfst \
-    && mkdir -p /app/var && chown cvfst /app/var
+    && python -m solver.warmup \
+    && mkdir -p /app/var && chown -R cvfst /app/var /app/numba-cache
 USER cvfst
 
 EXPOSE 8000

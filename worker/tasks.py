@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 from celery.exceptions import Reject, SoftTimeLimitExceeded
-from celery.signals import worker_process_init, worker_ready, worker_shutdown
+from celery.signals import worker_init, worker_process_init, worker_ready, worker_shutdown
 from sqlalchemy.orm import Session
 
 from app.db import dispose_all, retry_unavailable, session_factory, unavailable
@@ -333,6 +333,20 @@ def _reaper_loop() -> None:
             _exit_for_restart(f"idle for {s.consume_stall_seconds:g} s while the queue holds {depth} message(s)")
             return
         _stop_reaper.wait(s.reaper_seconds)
+
+
+@worker_init.connect
+def _warm_kernels(**_: Any) -> None:
+    # Compile (or load from Numba's cache) the time-stepping kernels in the main process, before the pool
+    # forks and before the first job is taken: the children inherit them, and a cold compile (~20 s) never
+    # happens inside a job whose cost estimate did not count it.
+    from solver.warmup import compile_kernels
+
+    # print, not the logger: Celery has not configured logging yet when this signal fires.
+    try:
+        print(f"cvfst worker: time-stepping kernels ready in {compile_kernels():.1f} s", flush=True)
+    except Exception as exc:  # the first simulation then compiles them; the worker still serves
+        print(f"cvfst worker: kernel warm-up failed: {exc!r}", flush=True)
 
 
 @worker_ready.connect
