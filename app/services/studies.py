@@ -142,9 +142,15 @@ def submit(
                 break
             continue
         try:
-            seconds = float(scenario.estimate(request)["seconds"])
+            estimate = scenario.estimate(request)
+            seconds = float(estimate["seconds"])
         except Exception as exc:
             errors.append({"loc": ["body", "designs", i], "msg": f"cannot estimate cost: {exc}", "type": "value_error"})
+            continue
+        # The same result-size and memory limits as a single job, located at the design.
+        size_errors = job_service.output_size_errors(spec.kind, estimate, settings)
+        if size_errors:
+            errors += [{**e, "loc": ["body", "designs", i, *e["loc"][1:]]} for e in size_errors]
             continue
         if seconds > settings.max_job_seconds:
             raise TooCostly(

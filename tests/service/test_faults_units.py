@@ -138,6 +138,15 @@ def test_huge_mode_shape_grid_is_refused_with_422_naming_the_field(client):
     assert any("peak memory" in e["msg"] for e in errors), errors
     small = {"n_modes": 4, "theories": ["kirchhoff"], "mode_shape_grid": {"nx": 11, "ny": 5}}
     assert client.post("/v1/modal-analyses", json=small).status_code == 202
+    # a study design over the limits is refused the same way, located at the design, and nothing is stored
+    before = client.get("/v1/studies").json()
+    study = {"kind": "modal_analysis", "base": small,
+             "overrides": [{}, {k: v for k, v in big.items() if k != "theories"}]}  # fmt: skip
+    r = client.post("/v1/studies", json=study)
+    assert r.status_code == 422, r.text
+    locs = {tuple(e["loc"]) for e in r.json()["detail"]}
+    assert locs == {("body", "designs", 1, "mode_shape_grid")}, locs
+    assert client.get("/v1/studies").json() == before
 
 
 def test_heartbeat_goes_on_while_the_result_is_stored(client, monkeypatch):
