@@ -1333,10 +1333,14 @@ function renderFrf(result) {
 async function health() {
   const el = $("#health");
   try {
-    const res = await fetch("/health");
+    // With the key the health check names the workers; without one it only says whether any was seen.
+    const key = api.getKey();
+    const res = await fetch("/health", key ? { headers: { Authorization: `Bearer ${key}` } } : {});
     const h = await res.json();
+    const n = (h.workers || []).length;
+    const seen = n ? `${n} worker process${n === 1 ? "" : "es"}` : h.worker_seen ? "worker seen" : "no worker seen";
     el.className = `health ${h.status === "ok" ? "ok" : "degraded"}`;
-    el.textContent = h.status === "ok" ? `● service ok · ${h.workers.length} worker${h.workers.length === 1 ? "" : "s"}` : `● degraded${h.worker_seen ? "" : ": no worker seen"}`;
+    el.textContent = h.status === "ok" ? `● service ok · ${seen}` : `● degraded${h.worker_seen ? "" : ": no worker seen"}`;
     el.title = JSON.stringify(h.detail || {});
   } catch {
     el.className = "health down";
