@@ -7,6 +7,7 @@ slow part, plus about five for "Reproduction of the paper": 58 modal analyses an
 from __future__ import annotations
 
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -341,6 +342,19 @@ def figure_frequency_ratio() -> str:
     )
 
 
+def numbered(text: str) -> str:
+    """Number the level-2 sections 1, 2, … in order (sections from other modules come unnumbered or with
+    a provisional number)."""
+    out, k = [], 0
+    for line in text.split("\n"):
+        if line.startswith("## "):
+            k += 1
+            title = re.sub(r"^\d+\.\s+", "", line[3:])
+            line = f"## {k}. {title}"
+        out.append(line)
+    return "\n".join(out)
+
+
 def main() -> None:
     t0 = time.perf_counter()
     parts = [
@@ -410,7 +424,7 @@ def main() -> None:
 
         parts += [section_contact_filter(FIG), ""]
     parts.append(f"_Generated in {time.perf_counter() - t0:.0f} s._")
-    (DOCS / "validation.md").write_text("\n".join(parts) + "\n")
+    (DOCS / "validation.md").write_text(numbered("\n".join(parts)) + "\n")
     print(f"wrote {DOCS / 'validation.md'}")
 
 
