@@ -88,16 +88,21 @@ def test_redis_sigkill_while_workers_are_busy_every_job_finishes(stack: Stack, r
 
 
 def _children_of_serve(serve_pid: int) -> list[int]:
-    """The worker processes started by ``cvfst serve`` (they carry CVFST_PARENT_PID=<its pid>)."""
-    entry = f"CVFST_PARENT_PID={serve_pid}".encode()
-    pids = []
+    """The worker processes started by ``cvfst serve``: every descendant of it.  (By parent pid: their
+    environment cannot be read back, Celery's process title - setproctitle - overwrites that memory.)"""
+    parent_of = {}
     for d in Path("/proc").glob("[0-9]*"):
         try:
-            if entry in (d / "environ").read_bytes().split(b"\0"):
-                pids.append(int(d.name))
-        except OSError:
+            # the command name in /proc/<pid>/stat is parenthesised and may hold spaces: split after it
+            parent_of[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
             continue
-    return pids
+    found, frontier = [], [serve_pid]
+    while frontier:
+        kids = [pid for pid, ppid in parent_of.items() if ppid in frontier]
+        found += kids
+        frontier = kids
+    return found
 
 
 def test_embedded_serve_restarts_a_worker_that_exits(tmp_path: Path):
