@@ -30,7 +30,10 @@ def test_bare_slab_frf_peaks_at_the_spring_supported_frequencies():
     expected = np.concatenate([modes.rigid_frequencies_hz, modes.elastic_frequencies_hz[:4]])
     # the three rigid-body modes on the springs are only 7 % apart: look in a narrow window each
     found = _peaks_near(f, mag, expected, rel=0.02)
-    np.testing.assert_allclose(found, expected, rtol=1e-2)
+    # The record resolves df = 1/T = 0.05 Hz: a peak is read to a line.  Measured: at most 0.95 lines off
+    # (0.047 Hz at 85.9 Hz, 0.11 % at 10.5 Hz); tolerance 2 lines (a relative 1 % allowed 17 lines at 86 Hz).
+    df = f[1] - f[0]
+    np.testing.assert_allclose(found, expected, rtol=0, atol=2 * df)
 
 
 def test_time_domain_frf_equals_the_exact_accelerance():
