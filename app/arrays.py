@@ -1,4 +1,5 @@
-"""Chunked, zlib-compressed storage of large float arrays belonging to a job's result.
+"""Chunked storage of large float arrays belonging to a job's result (zlib containers at level 0: stored, not
+compressed - float noise barely compresses; readers accept any level).
 
 Time histories of tens of MB would make a JSON result slow to store and to read; instead each named
 array is split into fixed-length chunks, so that a window ``[start, stop)`` reads only the chunks it

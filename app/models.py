@@ -97,7 +97,7 @@ class Result(Base):
 
 
 class ResultArray(Base):
-    """A named float array of a result, split into zlib-compressed chunks of ``chunk_len`` values.
+    """A named float array of a result, split into chunks of ``chunk_len`` values (zlib containers, level 0).
 
     A window ``[start, stop)`` reads only the chunks it overlaps (see :mod:`app.arrays`).
     """

@@ -24,7 +24,7 @@ SERIES = (
     ("thickness", "eta1", "η1 = h/W", ("track.slab.thickness",)),
     ("length", "eta2", "η2 = L/W", ("track.slab.length", "track.n_slabs", "observe.points")),
 )
-# SPEC §8: max spring force (kN) at the two ends of the thickness series.
+# docs/model.md §8: max spring force (kN) at the two ends of the thickness series.
 PAPER_ETA1 = {"kirchhoff": ((0.063, 32.6), (0.159, 21.94)), "mindlin": ((0.063, 32.46), (0.159, 20.95))}
 
 

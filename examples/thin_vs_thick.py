@@ -19,7 +19,7 @@ import _common as ex
 DESIGN = "P7"
 MAX_POINTS = 2500
 
-# SPEC §8 (* derived from the paper's relative statements: thin-plate max / mean spring force 7.78 % /
+# docs/model.md §8 (* derived from the paper's relative statements: thin-plate max / mean spring force 7.78 % /
 # 6.78 % above Mindlin; Mindlin slab acceleration max 5.29 m/s², about 1.11 × thin).
 PAPER = {
     "max spring force (kN)": (18.97 / 1.0778, 18.97),

@@ -1,4 +1,5 @@
-"""CVFST solver: slab modal analysis (Mindlin and Kirchhoff plates) and, later, vehicle-track dynamics.
+"""CVFST solver: slab modal analysis (Mindlin and Kirchhoff plates), the coupled vehicle - floating slab
+track dynamics, hammer tests and signal post-processing (the model: docs/model.md).
 
 A pure NumPy/SciPy library, usable without the service::
 

@@ -1,4 +1,4 @@
-"""Free-free beam functions: Timoshenko (thick) and Euler-Bernoulli (thin), SPEC §1.1.
+"""Free-free beam functions: Timoshenko (thick) and Euler-Bernoulli (thin), docs/model.md §1.1.
 
 A beam of length ``l`` with the slab's rectangular section has the non-dimensional parameters
 ``r² = h²/(12 l²)`` (rotary inertia) and ``s² = r² · 2(1+ν)/κ`` (shear), and the frequency parameter
@@ -10,7 +10,7 @@ Conventions used throughout the package
 * ``X`` is dimensionless and normalised so that ``∫₀¹ X² dξ = 1``.
 * ``Ψ`` is the partner cross-section rotation of the same mode expressed per unit ``ξ``: the beam's
   physical rotation is ``Ψ / l`` and its shear strain is ``(X' − Ψ)/l`` (primes: d/dξ).  The plate
-  rotations of SPEC §1.2 carry the opposite sign; the Ritz coefficients absorb it.
+  rotations of docs/model.md §1.2 carry the opposite sign; the Ritz coefficients absorb it.
 * The first two functions are the rigid modes: translation ``X = 1, Ψ = 0`` and rotation
   ``X = √3 (1 − 2ξ)`` with ``Ψ = X'``.
 * The hyperbolic part is written with ``e^{−kξ}`` and ``e^{−k(1−ξ)}`` so that no term exceeds one in
@@ -40,7 +40,7 @@ __all__ = [
 def timoshenko_parameters(
     length: float, thickness: float, poisson_ratio: float, shear_factor: float
 ) -> tuple[float, float]:
-    """Return ``(r², s²)`` of a rectangular-section beam (SPEC §1.1).
+    """Return ``(r², s²)`` of a rectangular-section beam (docs/model.md §1.1).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
-"""Wheel-rail interaction (SPEC §4): Hertz normal contact, Kalker creep with Shen-Hedrick-Elkins
+"""Wheel-rail interaction (docs/model.md §4): Hertz normal contact, Kalker creep with Shen-Hedrick-Elkins
 saturation, and a linearised conical contact geometry with a stiff flange beyond the clearance.
 
-Sign conventions (SPEC, z down, y right): for the wheel on side ``s`` (−1 left, +1 right) the lateral
+Sign conventions (docs/model.md, z down, y right): for the wheel on side ``s`` (−1 left, +1 right) the lateral
 position of the wheelset relative to that rail head is ``Δy_s``; its rolling radius is
 ``r_s = R0 + s λ Δy_s`` (moving right puts the right wheel on its larger, flange-side radius) and the
 vertical approach of wheel and rail is ``δZ = z_wheel − z_rail − z_irregularity + s λ Δy_s``.
@@ -27,7 +27,7 @@ def _contact_defaults() -> dict:
 
 @dataclass(frozen=True)
 class ContactParameters:
-    """Wheel-rail contact data (SI).  ``tread`` chooses the Hertz constant formula of SPEC §4."""
+    """Wheel-rail contact data (SI).  ``tread`` chooses the Hertz constant formula of docs/model.md §4."""
 
     wheel_radius: float = 0.42  # R0, m
     tread: str = "conical"  # "conical": G = 4.57 R^-0.149 1e-8; "worn": G = 3.86 R^-0.115 1e-8

@@ -1,4 +1,4 @@
-"""The coupled vehicle - floating slab track system in the time domain (SPEC §2-5).
+"""The coupled vehicle - floating slab track system in the time domain (docs/model.md §2-5).
 
 One flat state vector holds every degree of freedom::
 
@@ -359,7 +359,7 @@ class CoupledSystem:
         dy = Yw - (y_head + y_irr)  # Δy_s, (4, 2)
         dz = u[:, :, 2] - (z_head + z_irr) + SIDES * c.conicity * dy
         P = hertz_force(dz, self.G)
-        # Creepages (SPEC §4): longitudinal, lateral, spin.
+        # Creepages (docs/model.md §4): longitudinal, lateral, spin.
         v = self.speed
         R0 = c.wheel_radius
         a0 = self.vehicle.params.a0
@@ -536,7 +536,7 @@ def _static_solve(
 
 
 def moving_equilibrium(system: CoupledSystem, t: float = 0.0, travel: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """State ``(X, V)`` of the car running at constant speed over the track, to start a run from (SPEC §5).
+    """State ``(X, V)`` of the car running at constant speed over the track, to start a run from (docs/model.md §5).
 
     The static solution alone has every velocity zero, while in the moving state the deflection basin
     travels with the car: the rails under a wheel and the wheel itself move at ``v`` times the slope of the
@@ -627,7 +627,7 @@ def zhai_integrate(
     phi: float = 0.5,
     V0: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Zhai's explicit two-step method (SPEC §5); first step with ψ = φ = 0.
+    """Zhai's explicit two-step method (docs/model.md §5); first step with ψ = φ = 0.
 
     Starts from displacements ``X0`` and velocities ``V0`` (default: at rest).
     ``record(k, X, V, A, contact)`` is called every ``record_every`` steps (k = step index, 0 = start).

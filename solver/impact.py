@@ -1,4 +1,4 @@
-"""The hammer impact test (SPEC §6, paper §5.1): a force pulse at a point of a slab, no vehicle.
+"""The hammer impact test (docs/model.md §6, paper §5.1): a force pulse at a point of a slab, no vehicle.
 
 Two set-ups:
 

@@ -1,10 +1,10 @@
-"""Track irregularity excitation, SPEC §6: FRA spectra, the short-wave spectrum, random samples and
+"""Track irregularity excitation, docs/model.md §6: FRA spectra, the short-wave spectrum, random samples and
 measured profiles.
 
 Spectra
 -------
 * :func:`fra_spectra` — the American (FRA) spectra of classes 1–6 for the vertical profile, alignment,
-  cross-level and gauge, one-sided, ``Ω`` in rad/m, returned in m²/(rad/m) (SPEC §6, ``k = 0.25``).
+  cross-level and gauge, one-sided, ``Ω`` in rad/m, returned in m²/(rad/m) (docs/model.md §6, ``k = 0.25``).
 * :func:`short_wave_spectrum` — ``S(f) = 0.036 f^−3.15`` mm²/(1/m) (``f = 1/λ`` in 1/m), returned in
   m²/(1/m), for wavelengths 0.01–1 m.
 
@@ -15,7 +15,7 @@ Sign conventions (used by every function of this module)
 --------------------------------------------------------
 * ``x`` (m) is the distance along the track in the running direction.
 * ``z`` (m) is **positive downwards into the rail**: a positive value is a dip of the rail top, so the
-  wheel–rail compression of SPEC §4 is ``δZ = z_wheel − z_rail − z_irregularity`` with all ``z`` down.
+  wheel–rail compression of docs/model.md §4 is ``δZ = z_wheel − z_rail − z_irregularity`` with all ``z`` down.
 * ``y`` (m) is **positive to the right looking forward** (in the running direction).
 * The rails are built from the four FRA components with the left rail taking the first sign::
 
@@ -113,9 +113,9 @@ _CM2_TO_M2 = 1.0e-4  # cm² → m²
 _MM2_TO_M2 = 1.0e-6  # mm² → m²
 
 SHORT_WAVE_COEFFICIENT_MM2 = 0.036
-"""Coefficient of the short-wave spectrum, mm²/(1/m) at f = 1 1/m (SPEC §6)."""
+"""Coefficient of the short-wave spectrum, mm²/(1/m) at f = 1 1/m (docs/model.md §6)."""
 SHORT_WAVE_EXPONENT = -3.15
-"""Exponent of the short-wave spectrum ``S(f) ∝ f^−3.15`` (SPEC §6)."""
+"""Exponent of the short-wave spectrum ``S(f) ∝ f^−3.15`` (docs/model.md §6)."""
 
 DEFAULT_SEED = 12345
 """Default seed of :func:`random_irregularity` (defaults.json ``irregularity.seed``)."""
@@ -195,9 +195,9 @@ def fra_parameters(class_: int) -> FRAParameters:
     Returns
     -------
     FRAParameters
-        ``A`` in m²·rad/m (cm² × 1e-4), ``Ω`` in rad/m.  SPEC §6 writes the gauge spectrum with its own
+        ``A`` in m²·rad/m (cm² × 1e-4), ``Ω`` in rad/m.  docs/model.md §6 writes the gauge spectrum with its own
         ``A_g`` but tabulates none; here ``A_g = A_a`` for all classes (for class 6 ``A_a = A_v``, so
-        ``A_g = A_a = A_v`` there as the SPEC states).
+        ``A_g = A_a = A_v`` there as docs/model.md states).
 
     Raises
     ------
@@ -233,8 +233,8 @@ def _positive_finite(values: ArrayLike, name: str) -> _FloatArray:
     return arr
 
 
-def fra_spectra(class_: int | FRAParameters, Omega: ArrayLike) -> FRASpectra:  # noqa: N803 (SPEC symbol)
-    """Evaluate the one-sided FRA spectra of SPEC §6.
+def fra_spectra(class_: int | FRAParameters, Omega: ArrayLike) -> FRASpectra:  # noqa: N803 (the model's symbol)
+    """Evaluate the one-sided FRA spectra of docs/model.md §6.
 
     ``S_v = k A_v Ω_c² / (Ω² (Ω² + Ω_c²))``, ``S_a = k A_a Ω_c² / (Ω² (Ω² + Ω_c²))``,
     ``S_c = 4 k A_v Ω_c² / ((Ω² + Ω_c²)(Ω² + Ω_s²))``, ``S_g = 4 k A_g Ω_c² / ((Ω² + Ω_c²)(Ω² + Ω_s²))``.
@@ -543,7 +543,7 @@ def random_irregularity(
     short_wave_range: tuple[float, float] = (0.01, 1.0),
     fade_in: tuple[float, float] | None = None,
 ) -> TrackIrregularity:
-    """Sample a random track irregularity from the FRA and short-wave spectra (SPEC §6).
+    """Sample a random track irregularity from the FRA and short-wave spectra (docs/model.md §6).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Rayleigh-Ritz modal analysis of free (FFFF) rectangular slabs, optionally on discrete springs.
 
-The pipeline reads like the mathematics (SPEC §1.2-1.5):
+The pipeline reads like the mathematics (docs/model.md §1.2-1.5):
 
     beam functions (``solver.beams``)  →  1-D integrals  →  Ritz matrices K, M  →  eigen-solution
 
@@ -272,7 +272,7 @@ Form = list[tuple[float, Term, Term]]
 
 
 def mindlin_forms(slab: Slab) -> tuple[Form, Form]:
-    """Stiffness and mass forms of the Mindlin plate: ``U = ½ Σ c ∬ t1 t2 dA`` (SPEC §1.2)."""
+    """Stiffness and mass forms of the Mindlin plate: ``U = ½ Σ c ∬ t1 t2 dA`` (docs/model.md §1.2)."""
     D, nu = slab.flexural_rigidity, slab.poisson_ratio
     kGh = slab.shear_factor * slab.shear_modulus * slab.thickness
     rho_h, rho_J = slab.density * slab.thickness, slab.density * slab.thickness**3 / 12.0
@@ -301,7 +301,7 @@ def mindlin_forms(slab: Slab) -> tuple[Form, Form]:
 
 
 def kirchhoff_forms(slab: Slab) -> tuple[Form, Form]:
-    """Stiffness and mass forms of the thin plate (SPEC §1.3).
+    """Stiffness and mass forms of the thin plate (docs/model.md §1.3).
 
     ``(w,xx + w,yy)² − 2(1−ν)(w,xx w,yy − w,xy²) = w,xx² + w,yy² + 2ν w,xx w,yy + 2(1−ν) w,xy²``.
     """

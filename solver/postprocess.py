@@ -1,4 +1,4 @@
-"""Post-processing of time histories, SPEC §7: statistics, spectra, one-third-octave levels, weightings, FRFs.
+"""Post-processing of time histories, docs/model.md §7: statistics, spectra, one-third-octave levels, weightings, FRFs.
 
 Every function here is pure: arrays in, arrays (or small frozen result objects) out, no module state.  The
 same functions serve a simulated history, a hammer test and a signal measured by the user, so none of them
@@ -171,7 +171,7 @@ class _AsDict:
 
 
 def statistics(x: Any) -> dict[str, float | np.ndarray]:
-    """Max, min, mean, RMS and max of ``|x|`` of a history (SPEC §7).
+    """Max, min, mean, RMS and max of ``|x|`` of a history (docs/model.md §7).
 
     Parameters
     ----------
@@ -248,7 +248,7 @@ def amplitude_spectrum(
     n_fft: int | None = None,
     pad_factor: int | None = None,
 ) -> AmplitudeSpectrum:
-    """One-sided amplitude spectrum, coherent-gain corrected (SPEC §7 "frequency content").
+    """One-sided amplitude spectrum, coherent-gain corrected (docs/model.md §7 "frequency content").
 
     Parameters
     ----------
@@ -552,7 +552,7 @@ def third_octave_bands(f_min: float = 1.0, f_max: float = 1000.0) -> ThirdOctave
 
 @dataclass(frozen=True)
 class ThirdOctaveLevels(_AsDict):
-    """One-third-octave RMS values and levels of a record (SPEC §7).
+    """One-third-octave RMS values and levels of a record (docs/model.md §7).
 
     Attributes
     ----------

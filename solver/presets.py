@@ -2,7 +2,7 @@
 Figs. 13–16 with the k_f values it prints, and request sets for its figures.  Pure data building (no web,
 no solver runs); ``GET /v1/presets`` serves :func:`presets`.
 
-**The designs P1–P15 are the paper's Table 2 as printed** (Luo, Zhu & Zhai 2020, §5.4; SPEC §7), W = 3.15 m
+**The designs P1–P15 are the paper's Table 2 as printed** (Luo, Zhu & Zhai 2020, §5.4; docs/model.md §7), W = 3.15 m
 for all:
 
 * P1–P7, the thickness series: L = 9.06 m and h = 0.20, 0.25, …, 0.50 m;

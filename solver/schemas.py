@@ -680,7 +680,7 @@ class RandomIrregularityModel(_Strict):
     )
 
     type: Literal["random"] = "random"
-    spectrum: Literal["fra"] = Field("fra", description="'fra': the American (FRA) spectra of SPEC §6")
+    spectrum: Literal["fra"] = Field("fra", description="'fra': the American (FRA) spectra of docs/model.md §6")
     track_class: int = Field(6, ge=1, le=6, alias="class", description="FRA track class, 1 (worst) … 6 (best)")
     short_wave: bool = Field(True, description="Add the short-wave spectrum 0.036 f^-3.15 mm²/(1/m)")
     seed: int = Field(DEFAULT_SEED, ge=0, le=2**63 - 1, description="Seed of the random phases")
@@ -1092,7 +1092,7 @@ class ThirdOctaveBlock(BaseModel):
 
 
 class WeightedVibration(BaseModel):
-    """Frequency-weighted vibration of one acceleration channel (SPEC §7)."""
+    """Frequency-weighted vibration of one acceleration channel (docs/model.md §7)."""
 
     vlz_db: float | None = Field(
         ..., description="VLz: ISO 2631-1 z-weighted 1–80 Hz band levels summed, dB re the band reference"

@@ -1,4 +1,4 @@
-"""A car running over the floating slab track: set-up, run, and the output signals (SPEC §7).
+"""A car running over the floating slab track: set-up, run, and the output signals (docs/model.md §7).
 
 ``simulate`` places the car on the rails with its rear wheelset at the start of the second slab (the
 first and last slabs keep the car clear of the rails' pinned ends), solves the quasi-static moving state

@@ -1,4 +1,4 @@
-"""Typed inputs of the slab models: the slab itself and its discrete steel springs (SPEC §1, §1.5)."""
+"""Typed inputs of the slab models: the slab itself and its discrete steel springs (docs/model.md §1, §1.5)."""
 
 from __future__ import annotations
 

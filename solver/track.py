@@ -1,4 +1,4 @@
-"""The floating slab track (SPEC §2): two modal rails on fasteners, consecutive modal slabs on steel springs.
+"""The floating slab track (docs/model.md §2): two modal rails on fasteners, consecutive modal slabs on steel springs.
 
 Coordinates: x along the track from the start of the rails, y lateral positive to the right looking
 forward, z vertical positive downward.  The track centreline is the slabs' centreline ``y = W/2``; the

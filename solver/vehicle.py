@@ -1,4 +1,4 @@
-"""The 35-DOF metro car of SPEC §3, assembled from generic point-to-point spring-dampers.
+"""The 35-DOF metro car of docs/model.md §3, assembled from generic point-to-point spring-dampers.
 
 Seven rigid bodies, each with 5 DOF ``[Y, Z, φ, ψ, β]`` (lateral, vertical, roll, yaw, pitch):
 
@@ -344,7 +344,7 @@ def assemble(elements: Iterable[SuspensionElement]) -> tuple[np.ndarray, np.ndar
 
 
 class Vehicle:
-    """The assembled 35-DOF car (SPEC §3).
+    """The assembled 35-DOF car (docs/model.md §3).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""solver/contact.py against formulas evaluated by hand here: the Hertz constant and force (SPEC §4), Kalker's
+"""solver/contact.py against formulas evaluated by hand here: the Hertz constant and force (docs/model.md §4), Kalker's
 creep coefficients at a circular contact (Hertz's contact radius, Kalker's table), and the Shen-Hedrick-Elkins
 saturation at its limits.
 
@@ -20,7 +20,7 @@ KALKER_G1 = {0.25: (4.12, 3.67, 1.47), 0.5: (5.20, 3.98, 1.63)}
 
 
 def test_hertz_constant_and_force_by_hand():
-    # SPEC §4: G = 4.57 R^-0.149 1e-8 (conical) and 3.86 R^-0.115 1e-8 (worn), P = (dZ/G)^1.5.
+    # docs/model.md §4: G = 4.57 R^-0.149 1e-8 (conical) and 3.86 R^-0.115 1e-8 (worn), P = (dZ/G)^1.5.
     g_conical = 4.57 * math.exp(-0.149 * math.log(0.42)) * 1e-8
     g_worn = 3.86 * math.exp(-0.115 * math.log(0.42)) * 1e-8
     assert ContactParameters(wheel_radius=0.42).hertz_constant == pytest.approx(g_conical, rel=1e-12)

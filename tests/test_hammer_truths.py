@@ -2,7 +2,7 @@
 isolated mode, the free decay of a slab mode in the whole-track equations, and the accelerance of a free slab by
 modal superposition (not the product's matrices).
 
-Modal damping (SPEC §2, paper Eq. 35): T̈_j + 2 ζ ω_j Ṫ_j + ω_j² T_j = forces, ω_j the free slab's mode.  The
+Modal damping (docs/model.md §2, paper Eq. 35): T̈_j + 2 ζ ω_j Ṫ_j + ω_j² T_j = forces, ω_j the free slab's mode.  The
 steel springs act as forces on the free modes: they raise an elastic mode's frequency but not its damping term
 c_j = 2 ζ ω_j, so the half-power bandwidth is Δf = c_j / 2π = 2 ζ f_j (f_j of the free mode) and the free decay
 rate is c_j / 2 = ζ ω_j.

@@ -1,4 +1,4 @@
-"""Track irregularity (SPEC §6) against truth: the spectra evaluated by hand, the band variance ∫S from
+"""Track irregularity (docs/model.md §6) against truth: the spectra evaluated by hand, the band variance ∫S from
 SciPy's quadrature, the PSD estimated by Welch's method, reproducibility, and the profile container."""
 
 import json

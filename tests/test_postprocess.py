@@ -1,4 +1,4 @@
-"""Post-processing (SPEC §7) against truths that do not come from the code under test: IEC 61260-1 band
+"""Post-processing (docs/model.md §7) against truths that do not come from the code under test: IEC 61260-1 band
 formulas, Parseval, pure tones, the ISO 2631-1 tables and the analytical receptance of a single-DOF system."""
 
 import json

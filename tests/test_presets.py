@@ -26,7 +26,7 @@ def test_defaults_are_the_vehicle_preset_and_the_track_defaults():
     json.dumps(DATA, allow_nan=False)  # plain JSON
 
 
-# The paper's Table 2 as printed (seed text §5.4, SPEC §7), transcribed here independently of the module.
+# The paper's Table 2 as printed (seed text §5.4, docs/model.md §7), transcribed here independently of the module.
 TABLE2_H = [0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50, 0.50]
 TABLE2_L = [9.06] * 7 + [6.46, 7.76, 10.36, 11.66, 12.96, 14.26, 19.46, 24.66]
 TABLE2_ETA1 = [0.063, 0.079, 0.095, 0.111, 0.127, 0.143] + [0.159] * 9

@@ -21,7 +21,7 @@ except ImportError:  # pytest put tests/ itself on sys.path
     from reference import legendre_plate as lp
     from reference import timoshenko_fe as tfe
 
-#: Reference slab of the SPEC (data/defaults.json), SI units.
+#: Reference slab of docs/model.md (data/defaults.json), SI units.
 SLAB = dict(length=9.06, width=3.15, thickness=0.5, youngs_modulus=3.6e10, poisson_ratio=0.2, density=2500.0)
 
 #: Default steel springs: 13 rows at x = 0.63 + 0.65 k (m) at y = 0.495 and 2.655 m, 6.9 MN/m each.
@@ -50,7 +50,7 @@ def euler_roots_closed_form(n_roots: int) -> np.ndarray:
 
 
 def huang_residual(b: float, h_over_l: float) -> float:
-    """Huang's free-free frequency function (SPEC Eq. 9) divided by ``cosh(b alpha)``, ``b < b_c``."""
+    """Huang's free-free frequency function (docs/model.md §1.1) divided by ``cosh(b alpha)``, ``b < b_c``."""
     r2 = h_over_l**2 / 12.0
     s2 = r2 * 2.0 * (1.0 + NU) / KAPPA
     root = math.sqrt((r2 - s2) ** 2 + 4.0 / b**2)

@@ -1,6 +1,6 @@
 """Free (FFFF) rectangular Mindlin and Kirchhoff plates by a tensor-product Legendre Ritz model.
 
-An independent reference for the product's plate solver (SPEC sections 1.2-1.5).  Plate
+An independent reference for the product's plate solver (docs/model.md §1.2-1.5).  Plate
 ``0 <= x <= L``, ``0 <= y <= W``, thickness ``h``; every field is a polynomial of degree ``px`` in ``x``
 and ``py`` in ``y``, expanded in products ``phi_i(xi) phi_j(eta)`` of orthonormal Legendre polynomials
 (``xi = 2 x / L - 1``, ``eta = 2 y / W - 1``).  All free-edge conditions are natural.

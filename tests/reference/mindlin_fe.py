@@ -1,11 +1,11 @@
 """Free (FFFF) rectangular Mindlin plate by low-order finite elements: "the finite element route".
 
-An independent check of the product's Rayleigh-Ritz plate solver (SPEC section 1.2), sharing no code
+An independent check of the product's Rayleigh-Ritz plate solver (docs/model.md §1.2), sharing no code
 with ``solver/`` nor with the Legendre Ritz reference (:mod:`reference.legendre_plate`).  Plate
 ``0 <= x <= L``, ``0 <= y <= W``, thickness ``h``, on a uniform ``nx`` x ``ny`` mesh of rectangular
 elements; nodal unknowns ``w``, ``psi_x``, ``psi_y``; all free-edge conditions are natural.
 
-Energies exactly as SPEC 1.2::
+Energies exactly as docs/model.md §1.2::
 
     U = 1/2 int D [psi_x,x**2 + psi_y,y**2 + 2 nu psi_x,x psi_y,y + (1 - nu)/2 (psi_x,y + psi_y,x)**2]
               + kappa G h [(w,x + psi_x)**2 + (w,y + psi_y)**2] dA

@@ -1,4 +1,4 @@
-"""Independent STATIC reference solution of the floating slab track's discrete model (SPEC sections 1-2).
+"""Independent STATIC reference solution of the floating slab track's discrete model (docs/model.md §1-2).
 
 Purpose: validate the product's modal time-domain track model (slow loads / static limit) with a direct
 stiffness solution that shares no code with it (only the parameter values of ``defaults.json`` are read,

@@ -1,6 +1,6 @@
 """Free-free Timoshenko and Euler-Bernoulli beams by a high-order Legendre Ritz model.
 
-An independent reference for the product's Timoshenko beam functions (SPEC section 1.1). It shares
+An independent reference for the product's Timoshenko beam functions (docs/model.md §1.1). It shares
 no code with ``solver/``: the beam is discretised by a single p-version element (a global Ritz basis)
 of orthonormal Legendre polynomials and the frequencies come from a generalized eigenproblem.
 
