@@ -56,7 +56,7 @@ def _submit_route(kind: str, description: str):  # noqa: ANN202 - a FastAPI endp
         except job_service.InvalidRequest as exc:
             raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.errors) from None
         except job_service.TooCostly as exc:
-            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.errors) from None
         except job_service.Conflict as exc:
             raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
         job = submitted.job

@@ -80,7 +80,7 @@ async def submit_study(
     except job_service.InvalidRequest as exc:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.errors) from None
     except job_service.TooCostly as exc:
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.errors) from None
     if submitted.child_ids:
         background.add_task(study_service.send_children, session_factory(), submitted.child_ids)
     out = await run_in_threadpool(_overview, session, submitted.study)

@@ -29,7 +29,16 @@ class InvalidRequest(Exception):
 
 
 class TooCostly(Exception):
-    pass
+    """The estimated cost is over a configured limit: one 422 entry, with the estimate and the limit."""
+
+    def __init__(self, message: str, loc: list | None = None, estimate: dict | None = None, limit: float = 0.0):
+        super().__init__(message)
+        self.loc, self.estimate, self.limit = loc or ["body"], estimate or {}, limit
+
+    @property
+    def errors(self) -> list[dict[str, Any]]:
+        return [{"loc": self.loc, "msg": str(self), "type": "cost_limit", "estimate": self.estimate,
+                 "limit_seconds": self.limit}]  # fmt: skip
 
 
 class Conflict(Exception):
@@ -149,7 +158,9 @@ def submit(
     if seconds > settings.max_job_seconds:
         raise TooCostly(
             f"estimated run time {seconds:.3g} s exceeds the limit of {settings.max_job_seconds:g} s "
-            f"(estimate: {json.dumps(estimate)}); reduce the problem size"
+            f"(estimate: {json.dumps(estimate)}); reduce the problem size",
+            estimate=estimate,
+            limit=settings.max_job_seconds,
         )
 
     job = Job(

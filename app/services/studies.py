@@ -155,7 +155,10 @@ def submit(
         if seconds > settings.max_job_seconds:
             raise TooCostly(
                 f"design {i} ({overrides}): estimated run time {seconds:.3g} s exceeds the per-job limit of "
-                f"{settings.max_job_seconds:g} s; reduce the problem size"
+                f"{settings.max_job_seconds:g} s; reduce the problem size",
+                loc=["body", "designs", i],
+                estimate=estimate,
+                limit=settings.max_job_seconds,
             )
         total += seconds
         children.append((overrides, job_service.canonical_input(request), seconds))
@@ -164,7 +167,9 @@ def submit(
     if total > settings.max_study_seconds:
         raise TooCostly(
             f"the study's estimated cost {total:.3g} s (sum over {len(designs)} designs) exceeds the limit of "
-            f"{settings.max_study_seconds:g} s; split it or reduce the problem sizes"
+            f"{settings.max_study_seconds:g} s; split it or reduce the problem sizes",
+            estimate={"seconds": total, "designs": len(designs)},
+            limit=settings.max_study_seconds,
         )
 
     now = utcnow()

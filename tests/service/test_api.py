@@ -159,7 +159,10 @@ def test_cost_limit_refuses_with_the_estimate(settings_env, monkeypatch):
     with make_client(monkeypatch, CVFST_MAX_JOB_SECONDS="0.001") as c:
         r = c.post("/v1/modal-analyses", json=SMALL)
     assert r.status_code == 422
-    assert "estimated run time" in r.json()["detail"] and "limit of 0.001 s" in r.json()["detail"]
+    (entry,) = r.json()["detail"]  # one shape for every 422: {loc, msg, type}, the cost with its breakdown
+    assert entry["type"] == "cost_limit" and entry["loc"] == ["body"] and entry["limit_seconds"] == 0.001
+    assert "estimated run time" in entry["msg"] and "limit of 0.001 s" in entry["msg"]
+    assert entry["estimate"]["seconds"] > 0.001
 
 
 def test_api_keys(settings_env, monkeypatch):

@@ -119,7 +119,8 @@ def test_cost_limit_refuses_a_long_run_with_the_estimate(settings_env, monkeypat
         assert c.post("/v1/simulations", json=SHORT).status_code == 202
         r = c.post("/v1/simulations", json={"speed": 2.0, "track": {"n_slabs": 12}})
         assert r.status_code == 422
-        assert "estimated run time" in r.json()["detail"] and "degrees_of_freedom" in r.json()["detail"]
+        (entry,) = r.json()["detail"]
+        assert "estimated run time" in entry["msg"] and "degrees_of_freedom" in entry["estimate"]
 
 
 def test_cancelling_a_running_simulation_stops_it(settings_env, monkeypatch):

@@ -147,9 +147,10 @@ def test_size_and_cost_limits(settings_env, monkeypatch):
         r = c.post("/v1/studies", json={"kind": "_sleep", "grid": {"seconds": [0.1] * 4, "tag": list("abc")}})
         assert r.status_code == 422 and "12 designs; the limit is 10" in r.text
         r = c.post("/v1/studies", json={"kind": "_sleep", "grid": {"seconds": [0.5, 0.6, 0.7]}})
-        assert r.status_code == 422 and "exceeds the limit of 1.5 s" in r.json()["detail"]
+        assert r.status_code == 422 and "exceeds the limit of 1.5 s" in r.json()["detail"][0]["msg"]
         r = c.post("/v1/studies", json={"kind": "_sleep", "grid": {"seconds": [0.5, 1.2]}})
-        assert r.status_code == 422 and "design 1" in r.json()["detail"] and "per-job limit" in r.json()["detail"]
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "designs", 1]
+        assert "per-job limit" in r.json()["detail"][0]["msg"] and r.json()["detail"][0]["type"] == "cost_limit"
         assert counts(c) == (0, 0)
 
 
