@@ -42,6 +42,24 @@ CHROMIUM_ARGS = [
 JOB_TIMEOUT_MS = 120_000  # the first simulation compiles the Numba kernels in the worker
 
 
+def refuse_outside(page: Any) -> list[str]:
+    """Route every request of ``page`` that is not to this machine's service to an abort; returns the list
+    the refused URLs are appended to (a page that works offline leaves it empty)."""
+    from urllib.parse import urlparse
+
+    outside: list[str] = []
+
+    def only_local(route: Any) -> None:
+        if urlparse(route.request.url).hostname == "127.0.0.1":
+            route.continue_()
+        else:
+            outside.append(route.request.url)
+            route.abort()
+
+    page.route("**/*", only_local)
+    return outside
+
+
 class Server:
     def __init__(self, url: str, proc: Proc, shots: Path):
         self.url, self.proc, self.shots = url, proc, shots

@@ -6,13 +6,11 @@ from __future__ import annotations
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
-from urllib.parse import urlparse
 
 import pytest
 
 from ..service.conftest import free_port, service_env, start_api, unavailable
-from .test_dashboard import CHROMIUM, CHROMIUM_ARGS, OUTPUT
+from .test_dashboard import CHROMIUM, CHROMIUM_ARGS, OUTPUT, refuse_outside
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(300)]
 
@@ -32,22 +30,13 @@ def api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def test_the_manual_renders_offline(api: str, path: str, rendered: str, tmp_path: Path) -> None:
     from playwright.sync_api import sync_playwright
 
-    outside: list[str] = []
-
-    def only_local(route: Any) -> None:
-        if urlparse(route.request.url).hostname == "127.0.0.1":
-            route.continue_()
-        else:
-            outside.append(route.request.url)
-            route.abort()
-
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
             errors: list[str] = []
             page.on("pageerror", lambda exc: errors.append(str(exc)))
-            page.route("**/*", only_local)
+            outside = refuse_outside(page)
             page.goto(api + path)
             page.wait_for_selector(rendered, timeout=30_000)
             texts = page.locator(rendered).all_inner_texts()

@@ -10,13 +10,12 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlparse
 
 import httpx
 import pytest
 
 from ..service.conftest import SHORT_SIMULATION, Proc, free_port, service_env, unavailable, wait_for
-from .test_dashboard import CHROMIUM, CHROMIUM_ARGS, JOB_TIMEOUT_MS, OUTPUT
+from .test_dashboard import CHROMIUM, CHROMIUM_ARGS, JOB_TIMEOUT_MS, OUTPUT, refuse_outside
 
 pytestmark = [pytest.mark.services, pytest.mark.timeout(420)]
 
@@ -91,18 +90,9 @@ def test_the_summary_card_on_screen_equals_the_api(served, browser, kind):
 @pytest.mark.parametrize("kind", list(JOBS))
 def test_the_report_renders_offline_and_prints_to_pdf(served, browser, kind, tmp_path: Path):
     url, ids = served
-    outside: list[str] = []
-
-    def only_local(route: Any) -> None:
-        if urlparse(route.request.url).hostname == "127.0.0.1":
-            route.continue_()
-        else:
-            outside.append(route.request.url)
-            route.abort()
-
     page = browser.new_page()
     try:
-        page.route("**/*", only_local)
+        outside = refuse_outside(page)
         page.goto(f"{url}/v1/jobs/{ids[kind]}/report")
         assert page.locator("figure svg").count() >= 2
         assert page.locator("h1").inner_text()
