@@ -221,6 +221,24 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         if examples:
             content["example"] = examples[0]
         op["requestBody"] = {"required": True, "content": {"application/json": content}}
+    # GET .../result answers the result model of the job's kind.
+    results = {k: s.result_model for k, s in public_scenarios().items() if getattr(s, "result_model", None)}
+    refs = []
+    for model in results.values():
+        body = model.model_json_schema(ref_template="#/components/schemas/{model}")
+        components.update(body.pop("$defs", {}))
+        components[model.__name__] = body
+        refs.append({"$ref": f"#/components/schemas/{model.__name__}"})
+    op = schema.get("paths", {}).get("/v1/jobs/{job_id}/result", {}).get("get")
+    if op and refs:
+        op.setdefault("responses", {}).setdefault("200", {})["content"] = {
+            "application/json": {"schema": {"anyOf": refs}}
+        }
+        op["responses"]["200"]["description"] = (
+            "The result: the model of the job's kind ("
+            + ", ".join(f"{kind}: {model.__name__}" for kind, model in results.items())
+            + ")"
+        )
     app.openapi_schema = schema
     return schema
 

@@ -647,6 +647,7 @@ class Scenario:
     runner: Callable[[Any, Progress], dict[str, Any]]
     estimate: Callable[[Any], dict[str, float]]
     series_runner: Callable[[Any, Progress], tuple[dict[str, Any], Arrays]] | None = None
+    result_model: type[BaseModel] | None = None  # the JSON result's model, for the API's documentation
 
     def run_with_series(self, request: Any, progress: Progress = _no_progress) -> tuple[dict[str, Any], Arrays]:
         if self.series_runner is not None:
@@ -663,12 +664,28 @@ def _with_warnings(result: dict[str, Any], request: BaseModel) -> dict[str, Any]
 
 
 SCENARIOS: dict[str, Scenario] = {
-    "modal_analysis": Scenario("modal_analysis", ModalAnalysisRequest, run_modal_analysis, estimate_modal_cost),
+    "modal_analysis": Scenario(
+        "modal_analysis",
+        ModalAnalysisRequest,
+        run_modal_analysis,
+        estimate_modal_cost,
+        result_model=ModalAnalysisResult,
+    ),
     "simulation": Scenario(
-        "simulation", SimulationRequest, run_simulation, estimate_simulation_cost, run_simulation_with_series
+        "simulation",
+        SimulationRequest,
+        run_simulation,
+        estimate_simulation_cost,
+        run_simulation_with_series,
+        result_model=SimulationRunResult,
     ),
     "impact_test": Scenario(
-        "impact_test", ImpactTestRequest, run_impact_test, estimate_impact_cost, run_impact_test_with_series
+        "impact_test",
+        ImpactTestRequest,
+        run_impact_test,
+        estimate_impact_cost,
+        run_impact_test_with_series,
+        result_model=ImpactTestResult,
     ),
     "signal_analysis": Scenario(
         "signal_analysis",
@@ -676,6 +693,7 @@ SCENARIOS: dict[str, Scenario] = {
         run_signal_analysis,
         estimate_signal_analysis_cost,
         run_signal_analysis_with_series,
+        result_model=SignalAnalysisResult,
     ),
 }
 

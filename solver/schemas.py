@@ -152,7 +152,7 @@ class ModeShapeGrid(_Strict):
 class ModalAnalysisRequest(_Strict):
     """Natural frequencies and mode shapes of a floating slab by the thick and/or thin plate theory."""
 
-    slab: SlabModel = Field(default_factory=SlabModel)
+    slab: SlabModel = Field(default_factory=SlabModel, description="The slab: sizes (m), material (Pa, kg/m³), κ, ζ")
     springs: SpringsModel | None = Field(
         None, description="Steel springs under the slab; null for the free (FFFF) slab"
     )
@@ -503,8 +503,13 @@ class TrackSpec(_Strict):
     slab: SlabModel = Field(default_factory=SlabModel, description="Every slab of the track (as in modal analyses)")
     n_slabs: int = Field(_TRACK.n_slabs, ge=1, le=MAX_SLABS, description="Number of consecutive floating slabs")
     joint_gap: float = Field(_TRACK.joint_gap, ge=0, le=1.0, description="Gap between consecutive slabs, m")
-    fasteners: FastenersModel = Field(default_factory=FastenersModel)
-    springs: TrackSpringsModel = Field(default_factory=TrackSpringsModel)
+    fasteners: FastenersModel = Field(
+        default_factory=FastenersModel, description="Rail pads per fastener (N/m, N·s/m) and their layout (m)"
+    )
+    springs: TrackSpringsModel = Field(
+        default_factory=TrackSpringsModel,
+        description="Steel-spring isolators per spring (N/m, N·s/m) and their layout rule or positions (m)",
+    )
     rail: Annotated[RailModel, _preset_or_mapping(("CHN60",), "rail")] = Field(
         default_factory=RailModel,
         description="'CHN60' or the rail section's parameters (missing ones default to CHN60)",
@@ -819,7 +824,9 @@ class SimulationRequest(_Strict):
         json_schema_extra=_preset_schema("metro-b"),
     )
     speed: Annotated[float, P.SPEED] = Field(..., gt=0, le=150, description="Running speed, m/s (22.22 m/s = 80 km/h)")
-    track: TrackSpec = Field(default_factory=TrackSpec)
+    track: TrackSpec = Field(
+        default_factory=TrackSpec, description="The floating slab track: slabs, rails, fasteners, springs"
+    )
     theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
     theories: list[Literal["mindlin", "kirchhoff"]] | None = Field(
         None,
@@ -848,7 +855,9 @@ class SimulationRequest(_Strict):
     output_interval: float | None = Field(
         None, gt=0, le=1.0, description="Sampling interval of the recorded signals, s; null = 2e-4 s (or the step)"
     )
-    observe: ObserveModel = Field(default_factory=ObserveModel)
+    observe: ObserveModel = Field(
+        default_factory=ObserveModel, description="What is recorded: the observed slab and points on it (m)"
+    )
 
     @model_validator(mode="after")
     def _one_theory_field(self) -> SimulationRequest:
@@ -980,7 +989,9 @@ class ImpactTestRequest(_Strict):
         },
     )
 
-    track: TrackSpec = Field(default_factory=TrackSpec)
+    track: TrackSpec = Field(
+        default_factory=TrackSpec, description="The floating slab track: slabs, rails, fasteners, springs"
+    )
     theory: Literal["mindlin", "kirchhoff"] = Field("mindlin", description="Plate theory of the slabs")
     method: Literal["coupled", "decoupled"] = Field("coupled", description="Modal analysis method of the slabs")
     basis: Basis = Field("default", description="Slab basis: " + BASIS_DESCRIPTION)

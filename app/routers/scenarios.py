@@ -87,6 +87,12 @@ def _submit_route(kind: str, description: str):  # noqa: ANN202 - a FastAPI endp
     return submit
 
 
+def _submit_summary(kind: str) -> str:
+    """'Submit a modal analysis job', 'Submit an impact test job'."""
+    words = kind.strip("_").replace("_", " ")
+    return f"Submit {'an' if words[:1] in 'aeiou' else 'a'} {words} job"
+
+
 def build_router() -> APIRouter:
     router = APIRouter(prefix="/v1", tags=["scenarios"])
     for kind, scenario in public_scenarios().items():
@@ -97,7 +103,7 @@ def build_router() -> APIRouter:
             methods=["POST"],
             response_model=JobWithResult,
             status_code=status.HTTP_202_ACCEPTED,
-            summary=f"Submit a {kind.strip('_').replace('_', ' ')} job",
+            summary=_submit_summary(kind),
             description=(
                 f"{doc}\n\nValidates the request, stores a job and queues it: **202** with the job and a "
                 "`Location` header. An equal canonical request returns the existing job unless the query "

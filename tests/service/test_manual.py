@@ -28,3 +28,22 @@ def test_the_manual_pages_need_no_outside_host(client, page):
 def test_an_unknown_manual_asset_is_404(client):
     assert client.get("/static/vendor/manual/evil.js").status_code == 404
     assert client.get("/static/vendor/manual/..%2Fcore.py").status_code == 404
+
+
+def test_the_result_route_documents_each_kinds_result_model_and_every_ref_resolves(client):
+    import json
+
+    from solver.scenarios import SCENARIOS
+
+    doc = client.get("/openapi.json").json()
+    ok = doc["paths"]["/v1/jobs/{job_id}/result"]["get"]["responses"]["200"]
+    refs = {r["$ref"].rsplit("/", 1)[1] for r in ok["content"]["application/json"]["schema"]["anyOf"]}
+    assert refs == {s.result_model.__name__ for k, s in SCENARIOS.items() if not k.startswith("_")}
+    components = doc["components"]["schemas"]
+    dangling = {r.rsplit("/", 1)[1] for r in re.findall(r'"\$ref": "([^"]+)"', json.dumps(doc))} - set(components)
+    assert not dangling, dangling
+    # the request pieces engineers look up first carry their units
+    for model, field in (("TrackSpec", "fasteners"), ("TrackSpec", "springs"), ("SimulationRequest", "observe")):
+        assert "m" in components[model]["properties"][field]["description"], (model, field)
+    summaries = [op["post"]["summary"] for op in doc["paths"].values() if "post" in op]
+    assert "Submit an impact test job" in summaries and not any(" a impact" in s for s in summaries)
