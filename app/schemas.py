@@ -47,19 +47,19 @@ _JOB_EXAMPLE = {
 class JobOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [_JOB_EXAMPLE]})
 
-    id: str
+    id: str = Field(..., description="Job id (a UUID)")
     kind: str = Field(..., description="Scenario kind, e.g. 'modal_analysis'")
-    status: JobStatus
-    progress: Progress
+    status: JobStatus = Field(..., description="queued, running, succeeded, failed or cancelled")
+    progress: Progress = Field(..., description="Share of the run done (0-1) and what it is doing")
     attempts: int = Field(..., description="Runs started so far (a lost worker makes another)")
-    max_attempts: int
+    max_attempts: int = Field(..., description="Runs allowed before the job fails (CVFST_MAX_ATTEMPTS)")
     error: str | None = Field(None, description="Why the job failed")
     input_hash: str = Field(..., description="SHA-256 of the canonical request: equal requests, equal jobs")
     estimate_seconds: float | None = Field(None, description="Cost estimate at submission, s")
-    created_at: datetime
-    started_at: datetime | None = None
-    finished_at: datetime | None = None
-    heartbeat_at: datetime | None = None
+    created_at: datetime = Field(..., description="Submission time (UTC)")
+    started_at: datetime | None = Field(None, description="Start of the latest attempt (UTC)")
+    finished_at: datetime | None = Field(None, description="End of the run (UTC)")
+    heartbeat_at: datetime | None = Field(None, description="Last sign of life of the worker running it (UTC)")
     duration_seconds: float | None = Field(None, description="Run time of the successful attempt, s")
     design: dict[str, Any] | None = Field(
         None,
@@ -68,7 +68,7 @@ class JobOut(BaseModel):
     )
     study_id: str | None = Field(None, description="The parameter study this job is a design of, if any")
     study_index: int | None = Field(None, description="Its position in the study's design list")
-    links: Links
+    links: Links = Field(..., description="URLs of the job and of its result")
 
     @classmethod
     def of(cls, job: Job) -> JobOut:
