@@ -28,8 +28,8 @@ class Plausible:
     """The accepted and usual range of one physical input, in SI units.
 
     ``alternatives`` are other units people type the same quantity in, as (unit name, size in SI units):
-    ``("mm", 1e-3)`` for a length.  ``lower_open`` leaves values ≤ the accepted minimum to the field's own
-    constraint (e.g. "greater than 0"), so that a negative value keeps its plain message.
+    ``("mm", 1e-3)`` for a length.  Values ≤ 0 are left to the field's own constraint (e.g. "greater than 0"),
+    so that a negative value keeps its plain message.
     """
 
     what: str
@@ -37,7 +37,6 @@ class Plausible:
     accepted: tuple[float, float]
     usual: tuple[float, float]
     alternatives: tuple[tuple[str, float], ...] = ()
-    lower_open: bool = True
 
     def hint(self, value: float) -> str | None:
         """'did you mean …' for the first alternative unit in which ``value`` is a usual value."""
@@ -52,7 +51,7 @@ class Plausible:
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             return value  # the field's own type and constraints speak
         lo, hi = self.accepted
-        if self.lower_open and value <= 0:
+        if value <= 0:
             return value
         if not lo <= value <= hi:
             msg = (

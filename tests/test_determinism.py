@@ -16,15 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.test_simulation_contract import SHORT
+
 ROOT = Path(__file__).resolve().parents[1]
 
-REQUEST = {
-    "speed": 22.22,
-    "track": {"n_slabs": 3, "slab_cutoff_hz": 300},
-    "duration": 0.05,
-    "irregularity": {"type": "random", "spectrum": "fra", "class": 6, "short_wave": True, "seed": 3},
-    "observe": {"slab": 2, "points": [[4.53, 0.825]]},
-}
+REQUEST = SHORT  # the contract tests' short simulation (3 slabs, 0.05 s, class 6 + short wave)
 
 
 def _run(kind: str, payload: dict, tmp: Path, threads: str, tag: str) -> tuple[dict, dict[str, np.ndarray]]:

@@ -305,6 +305,9 @@ FAST_TIMINGS = {"heartbeat_seconds": "0.5", "progress_seconds": "0.2", "stale_se
 def service_env(**cvfst: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CVFST_")}
     env.update({"PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+    # Celery retitles its processes with setproctitle when that is installed (mutmut, a dev extra, brings it),
+    # which overwrites /proc/<pid>/environ unless SPT_NOENV is set: keep every service process's readable.
+    env["SPT_NOENV"] = "1"
     env.update({f"CVFST_{k.upper()}": v for k, v in cvfst.items()})
     return env
 

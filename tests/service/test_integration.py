@@ -164,9 +164,6 @@ def _pids_with_env(entry: str) -> list[int]:
 def test_embedded_cvfst_serve_end_to_end(tmp_path: Path):
     port = free_port()
     env = service_env(var_dir=str(tmp_path / "var"))
-    # Celery retitles its processes with setproctitle when it is installed (mutmut, a dev extra, brings it), which
-    # overwrites /proc/<pid>/environ unless SPT_NOENV is set: keep the environment readable for _pids_with_env.
-    env["SPT_NOENV"] = "1"
     cvfst = str(Path(sys.executable).with_name("cvfst"))
     args = [cvfst, "serve", "--host", "127.0.0.1", "--port", str(port), "--workers", "1"]
     proc = Proc(args, env, tmp_path / "serve.log")
