@@ -22,11 +22,14 @@ COPY worker ./worker
 COPY migrations ./migrations
 COPY alembic.ini ./
 # Editable, so that app.migrate finds alembic.ini and migrations/ next to the code in /app.
-# The Numba kernels are compiled into the image (NUMBA_CACHE_DIR, writable by the service user), so that
-# neither a worker nor the first job compiles them.
+# The kernels are built ahead of time into the image (NUMBA_CACHE_DIR, writable by the service user; generic
+# code for the architecture, so it runs on any host), so that neither a worker nor the first job compiles
+# them; the C compiler that links the build is removed again in the same layer.
 RUN pip install --no-deps -e . \
     && useradd --create-home --uid 10001 cvfst \
+    && apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc libc6-dev \
     && python -m solver.warmup \
+    && apt-get purge -y -qq gcc libc6-dev && apt-get autoremove -y -qq && rm -rf /var/lib/apt/lists/* \
     && mkdir -p /app/var && chown -R cvfst /app/var /app/numba-cache
 USER cvfst
 

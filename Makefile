@@ -6,8 +6,8 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install test lint run bench validation clean mutation mutation-time tolerances
 
-# The stamp re-installs only when pyproject.toml changes; the warm-up compiles the Numba kernels into their
-# cache when the solver's kernels changed (about 20 s once, about 1 s when the cache is current).
+# The stamp re-installs only when pyproject.toml changes; the warm-up builds the time-stepping kernels ahead
+# of time when the solver's kernels changed (about 20 s once, about 1 s when the build is current).
 install: $(STAMP)
 	$(BIN)/python -m solver.warmup
 

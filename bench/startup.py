@@ -10,9 +10,15 @@ Whole processes, each measured in this run against its baseline in the same run:
 * the imports of ``cvfst spectrum`` (a measured record) against the same with the time stepping it used to
   load (``solver.simulation``, Numba), and of the API application (``app.main``) against the same with the
   scipy.signal and matplotlib it used to load at start;
-* the first ``cvfst simulate`` on a **cold** Numba cache (an empty ``NUMBA_CACHE_DIR``) against the same
-  command after ``python -m solver.warmup`` filled that cache (what ``make install`` and a worker do), and
-  against a second, warm run.
+* the whole ``cvfst simulate`` process of the reference case (8 slabs, 1.27 s simulated at Δt = 1e-4 s) with
+  the kernels' ahead-of-time build (:mod:`solver._aot`) against the same with Numba's JIT loading them from
+  its warm cache (``CVFST_KERNELS=jit``, the path before the build existed), and its real-time factor
+  (simulated time / process wall time);
+* the first ``cvfst simulate`` on a **cold** kernel cache (an empty ``NUMBA_CACHE_DIR``: Numba compiles)
+  against the same command after ``python -m solver.warmup`` filled that cache (what ``make install`` and a
+  worker do), and against a second, warm run;
+* with ``--worker``: a fresh ``cvfst serve`` (one worker, an empty kernel cache, a fresh embedded database),
+  its first simulation job against its second (the job's run time, ``finished_at − started_at``).
 
 Run: ``.venv/bin/python -m bench.startup [--repeat N] [--skip-cold] [--modal-only]``.  Timings of whole
 processes on a shared machine are noisy: the median of ``--repeat`` runs is printed, with the load average,
@@ -39,6 +45,7 @@ from bench.machine import describe
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 SIM = {"speed": 22.22, "duration": 0.3, "track": {"n_slabs": 3}}
+REFERENCE = {"speed": 22.22, "time_step": 1e-4}  # 8 slabs, the car over the whole track: 1.27 s simulated
 MODAL = {"theories": ["mindlin", "kirchhoff"]}
 
 
@@ -101,11 +108,65 @@ def _solve_seconds() -> float:
     return time.perf_counter() - t0
 
 
+def _reference_process(tmp: Path, cli: list[str], repeat: int) -> None:
+    """``cvfst simulate`` of :data:`REFERENCE` as a whole process, ahead-of-time build against the JIT cache."""
+    ref = _request(REFERENCE, tmp, "reference.json")
+    rows = {}
+    for kernels in ("aot", "jit"):
+        cache = tmp / f"kernels-{kernels}"
+        cache.mkdir()
+        env = _env(NUMBA_CACHE_DIR=str(cache), CVFST_KERNELS="auto" if kernels == "aot" else "jit")
+        _timed([PY, "-m", "solver.warmup"], env)
+        out = subprocess.run([*cli, "simulate", ref], cwd=ROOT, env=env, check=True, capture_output=True, text=True)
+        simulated = json.loads(out.stdout)["timing"]["simulated_s"]
+        rows[kernels] = (*_median([_timed([*cli, "simulate", ref], env) for _ in range(repeat)]), simulated)
+    (a, ac, sim), (j, jc, _) = rows["aot"], rows["jit"]
+    print(f"cvfst simulate, reference case ({sim:.2f} s simulated), process, median of {repeat}:")
+    print(f"  ahead-of-time kernels: wall {a:.2f} s, CPU {ac:.2f} s, real-time factor {sim / a:.2f} (target ≥ 1)")
+    print(f"  JIT kernels from Numba's cache: wall {j:.2f} s, CPU {jc:.2f} s, real-time factor {sim / j:.2f} "
+          f"({j / a:.2f} x the wall, {jc / ac:.2f} x the CPU)")  # fmt: skip
+
+
+def _fresh_worker_jobs(tmp: Path) -> None:
+    """A fresh ``cvfst serve``'s first and second simulation jobs (run times, s)."""
+    from datetime import datetime
+
+    import httpx
+
+    from bench.service import start_service, stop_service
+
+    cache = tmp / "worker-cache"
+    cache.mkdir()
+    env = _env(NUMBA_CACHE_DIR=str(cache), CVFST_VAR_DIR=str(tmp / "worker-var"))
+    t0 = time.perf_counter()
+    proc, url = start_service(tmp, workers=1, env=env)
+    runs = []
+    try:
+        for seed in (1, 2):  # two designs (no de-duplication of the second)
+            body = {**SIM, "irregularity": {"type": "random", "seed": seed}}
+            job = httpx.post(f"{url}/v1/simulations", json=body, timeout=30).json()
+            while job["status"] not in ("succeeded", "failed", "cancelled"):
+                time.sleep(0.2)
+                job = httpx.get(f"{url}/v1/jobs/{job['id']}", timeout=30).json()
+            if job["status"] != "succeeded":
+                raise SystemExit(f"job {job['id']} {job['status']}: {job.get('error')}")
+            if not runs:
+                print(f"fresh cvfst serve, empty kernel cache: first job done {time.perf_counter() - t0:.1f} s "
+                      "after the start (the worker builds the kernels before it takes a job)")  # fmt: skip
+            start, end = (datetime.fromisoformat(job[k]) for k in ("started_at", "finished_at"))
+            runs.append((end - start).total_seconds())
+    finally:
+        stop_service(proc)
+    print(f"  its first simulation job ran {runs[0]:.2f} s, the second {runs[1]:.2f} s "
+          f"({runs[0] / runs[1]:.2f} x; target ≤ 1.5)")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-cold", action="store_true", help="no run on an empty Numba cache (~20 s CPU each)")
     ap.add_argument("--modal-only", action="store_true", help="the start-up figures only, no cvfst simulate")
+    ap.add_argument("--worker", action="store_true", help="also a fresh service's first and second jobs")
     args = ap.parse_args()
     print(f"machine: {describe()}; load average {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory() as d:
@@ -120,7 +181,8 @@ def main() -> None:
         modal = ("app.cli", "app.contract.registry", "app.contract.runners")
         now = _import_seconds(*modal)
         session4 = _import_seconds("scipy.optimize", "scipy.fft", "scipy.special", *modal)
-        every = ("solver.simulation", "solver.impact", "app.contract.shaping", "app.contract.costs")
+        # (Numba named: the time stepping no longer imports it where the kernels' ahead-of-time build exists)
+        every = ("numba", "solver.simulation", "solver.impact", "app.contract.shaping", "app.contract.costs")
         old = _import_seconds(*modal, *every)
         print(f"  imports of cvfst modal: {now:.2f} s; with SciPy's optimize, FFT and special functions (session 4): "
               f"{session4:.2f} s ({session4 / now:.1f} x); the first import path (every runner and cost model, Numba, "
@@ -129,7 +191,7 @@ def main() -> None:
         print(f"  the same as CPU time of the importing process: {c_now:.2f} s; session 4's path {c_s4:.2f} s "
               f"({c_s4 / c_now:.1f} x)")  # fmt: skip
         spectrum = (*modal, "app.contract.shaping", "solver.records")
-        sp_now, sp_old = _import_seconds(*spectrum), _import_seconds(*spectrum, "solver.simulation")
+        sp_now, sp_old = _import_seconds(*spectrum), _import_seconds(*spectrum, "numba", "solver.simulation")
         print(f"  imports of cvfst spectrum: {sp_now:.2f} s; with the time stepping (Numba) it loaded before: "
               f"{sp_old:.2f} s ({sp_old / sp_now:.1f} x)")  # fmt: skip
         api_now, api_old = _import_seconds("app.main"), _import_seconds("scipy.signal", "matplotlib", "app.main")
@@ -139,6 +201,7 @@ def main() -> None:
             print(f"  import {module}: {_import_seconds(module):.2f} s (fresh interpreter)")
         if args.modal_only:
             return
+        _reference_process(tmp, cli, args.repeat)
         cold, after_warmup, warm = [], [], []
         for k in range(args.repeat):
             if not args.skip_cold:
@@ -159,6 +222,8 @@ def main() -> None:
         print(f"first cvfst simulate after python -m solver.warmup:     wall {a:.2f} s, CPU {ac:.2f} s  "
               f"({a / w:.2f} x the warm run's wall, {ac / wc:.2f} x its CPU; target ≤ 1.5)")  # fmt: skip
         print(f"second cvfst simulate (warm cache):                       wall {w:.2f} s, CPU {wc:.2f} s")
+        if args.worker:
+            _fresh_worker_jobs(tmp)
 
 
 if __name__ == "__main__":

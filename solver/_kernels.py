@@ -33,8 +33,10 @@ A discrete sine transform does not pay at these sizes: the fasteners do not fall
 so it would be a chirp-z transform (two complex FFTs of 512 points per row), measured slower than the
 half-size products.
 
-Without Numba (``HAVE_NUMBA`` false) the functions below still run as plain Python, far too slowly for
-the time stepping: ``CoupledSystem`` then uses the NumPy reference instead.
+The kernels Python calls (``@_entry``) come from their ahead-of-time build where ``python -m solver.warmup``
+made one for this source (:mod:`solver._aot`: Numba is then not even imported), else from Numba's JIT.
+Without either (``COMPILED`` false) the functions below still run as plain Python, far too slowly for the
+time stepping: ``CoupledSystem`` then uses the NumPy reference instead.
 
 All data travel in four flat arrays built once by :func:`pack` — ``ci`` (int64: sizes, offsets, index
 arrays), ``cf`` (float64 constants), ``irr`` (the irregularity profile, (5, n)) and ``w`` (work arrays and
@@ -49,18 +51,28 @@ import math
 
 import numpy as np
 
-try:  # Numba is a declared dependency; the fallback keeps the library importable without it.
-    import numba
+from . import _aot
 
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only in environments without numba
-    numba = None
-    HAVE_NUMBA = False
+# The ahead-of-time build of these functions (solver/_aot.py), if one exists for this source: then Numba is
+# not imported at all.  Otherwise Numba compiles them on first use (into its cache).
+_BUILT = _aot.load()
+numba = None
+if _BUILT is None:
+    try:  # Numba is a declared dependency; the fallback keeps the library importable without it.
+        import numba
+    except ImportError:  # pragma: no cover - exercised only in environments without numba
+        pass
+HAVE_NUMBA = numba is not None
+COMPILED = _BUILT is not None or HAVE_NUMBA
+# Which code runs: "aot" (the ahead-of-time build), "jit" (Numba's JIT) or "python" (too slow to step with).
+KERNELS = "python" if not COMPILED else "aot" if _BUILT is not None else "jit"
 
 __all__ = [
     "CF_FIELDS",
     "FP_NAMES",
+    "COMPILED",
     "HAVE_NUMBA",
+    "KERNELS",
     "W_FIELDS",
     "coupled_forces",
     "fd_columns",
@@ -352,9 +364,21 @@ def w_offset(ci: np.ndarray, name: str) -> int:
 
 
 def _jit(fn):
-    if HAVE_NUMBA:
+    """A helper the kernels call (compiled into them; never called from Python when they are built)."""
+    if numba is not None:
         return numba.njit(cache=True, error_model="numpy")(fn)
     return fn
+
+
+ENTRIES: list[str] = []  # the names decorated with _entry (tests/test_aot.py: those of _aot.ENTRY_POINTS)
+
+
+def _entry(fn):
+    """A kernel Python calls (its signature: ``_aot.ENTRY_POINTS``): the ahead-of-time build's, else JIT."""
+    ENTRIES.append(fn.__name__)
+    if _BUILT is not None:
+        return getattr(_BUILT, fn.__name__)
+    return _jit(fn)
 
 
 @_jit
@@ -474,7 +498,7 @@ def _views(ci, cf, w):
     return ip, consts, index, work
 
 
-@_jit
+@_entry
 def coupled_forces(X, V, t, F, ci, cf, irr, w):
     """Generalised forces into ``F`` (n_dof,) at (X, V, t); the contact outputs into ``w`` (see ``W_FIELDS``).
 
@@ -754,7 +778,7 @@ def _forces(X, V, t, F, irr, views):
                 F[base + n] = G6T[c, r] * sc - rail_omega2[r, n] * X[base + n] - rail_zeta2w[r, n] * V[base + n]
 
 
-@_jit
+@_entry
 def record_row(buf, w, ptr, src, coef, out):
     """``out[c] = Σ coef[e] z[src[e]]`` over ``e`` in ``ptr[c] … ptr[c + 1] − 1``: rows of a sparse matrix times
     ``z = [X, V, A, w]`` (``buf``'s first three rows, then the work and output array ``w``)."""
@@ -768,7 +792,7 @@ def record_row(buf, w, ptr, src, coef, out):
         out[c] = acc
 
 
-@_jit
+@_entry
 def zhai_run(buf, mass, k_first, k_last, dt, psi, phi, ci, cf, irr, w):
     """Zhai's explicit steps ``k_first … k_last`` in place (as ``zhai_integrate``; step 1 with ψ = φ = 0).
 
@@ -780,7 +804,7 @@ def zhai_run(buf, mass, k_first, k_last, dt, psi, phi, ci, cf, irr, w):
     _zhai_steps(buf, mass, k_first, k_last, dt, psi, phi, irr, _views(ci, cf, w), w, 0, empty, empty, np.zeros(0), buf)
 
 
-@_jit
+@_entry
 def zhai_record(buf, mass, k_first, k_last, dt, psi, phi, ci, cf, irr, w, every, ptr, src, coef, rows):
     """:func:`zhai_run` writing step ``k``'s :func:`record_row` to ``rows[k // every]`` every ``every`` steps."""
     _zhai_steps(buf, mass, k_first, k_last, dt, psi, phi, irr, _views(ci, cf, w), w, every, ptr, src, coef, rows)
@@ -805,7 +829,7 @@ def _zhai_steps(buf, mass, k_first, k_last, dt, psi, phi, irr, views, w, every, 
             record_row(buf, w, ptr, src, coef, rows[k // every])
 
 
-@_jit
+@_entry
 def fd_columns(X, V, t, cols, h, F0, JT, F, ci, cf, irr, w):
     """Forward differences ``JT[c] = −(F(X + h e_j) − F0) / h`` for ``j = cols[c]`` (rows of ``Jᵀ``).
 

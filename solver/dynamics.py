@@ -194,7 +194,7 @@ class CoupledSystem:
         self._spring_rel = sp
         self.G = self.contact.hertz_constant
         self.wheel_offsets = self.train.wheelset_offsets - self.train.wheelset_offsets[0]
-        self.use_kernel = _kernels.HAVE_NUMBA and self.slices["vehicle"].start == 0
+        self.use_kernel = _kernels.COMPILED and self.slices["vehicle"].start == 0
         self._kernel_key: tuple | None = None
         self._K_track: tuple[np.ndarray, np.ndarray] | None = None  # track stiffness, built on demand
         self._K_chol: tuple | None | bool = False  # its Cholesky factor (False: not tried yet)

@@ -1,17 +1,21 @@
-"""Compile (or load from Numba's cache) the time-stepping kernels before the first real run.
+"""Build (or find) the time-stepping kernels before the first real run.
 
-``python -m solver.warmup`` runs a few steps of a tiny simulation through the library's own code path, so
-that every compiled function is built for the argument types real runs use and written to Numba's cache
+``python -m solver.warmup`` first builds the kernels ahead of time for this source (:mod:`solver._aot`, about
+6 s once; a process then loads them without importing Numba), then runs a few steps of a tiny simulation
+through the library's own code path, so that whichever kernels this process uses are ready: the
+ahead-of-time build, or — where it cannot be made (no C compiler) or ``CVFST_KERNELS=jit`` — Numba's JIT,
+compiled for the argument types real runs use and written to its cache.  Both live in the kernel cache
 (``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR`` where the package directory is read-only).
 ``make install`` and the Docker image run it once; a worker runs it before it takes its first job, so no
-user pays the ~20 s compile inside a job whose estimate did not include it.
+user pays the ~20 s JIT compile inside a job whose estimate did not include it.
 """
 
 from __future__ import annotations
 
+import subprocess
 import time
 
-__all__ = ["compile_kernels"]
+__all__ = ["build_ahead_of_time", "compile_kernels", "prepare"]
 
 
 def compile_kernels() -> float:
@@ -39,13 +43,33 @@ def compile_kernels() -> float:
     return time.perf_counter() - t0
 
 
-def main() -> None:
-    from ._kernels import HAVE_NUMBA
+def build_ahead_of_time() -> str:
+    """Build the ahead-of-time kernels unless ``CVFST_KERNELS=jit``; a line saying what happened."""
+    from . import _aot
 
-    if not HAVE_NUMBA:
-        print("solver.warmup: Numba is not installed; nothing to compile")
-        return
-    print(f"solver.warmup: time-stepping kernels ready in {compile_kernels():.1f} s")
+    if _aot.mode() == "jit":
+        return "CVFST_KERNELS=jit: no ahead-of-time build"
+    t0 = time.perf_counter()
+    try:
+        path = _aot.build()
+    except (RuntimeError, OSError, subprocess.SubprocessError) as exc:
+        first = str(exc).strip().splitlines()
+        return f"no ahead-of-time build ({first[-1] if first else exc!r}); the JIT serves"
+    return f"ahead-of-time kernels {path.name} ready in {time.perf_counter() - t0:.1f} s"
+
+
+def prepare() -> str:
+    """:func:`build_ahead_of_time`, then :func:`compile_kernels` with whatever this process loads; one line."""
+    built = build_ahead_of_time()
+    from ._kernels import COMPILED, KERNELS
+
+    if not COMPILED:
+        return f"{built}; Numba is not installed: nothing to compile"
+    return f"{built}; time-stepping kernels ready ({KERNELS}) in {compile_kernels():.1f} s"
+
+
+def main() -> None:
+    print(f"solver.warmup: {prepare()}")
 
 
 if __name__ == "__main__":

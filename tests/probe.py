@@ -3,6 +3,7 @@ a process loads at start: a module already imported by the test session would hi
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,8 +11,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_fresh(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run ``code`` with ``python -c``; fails the test with the interpreter's stderr if it exits non-zero."""
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+def run_fresh(code: str, timeout: float = 120, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run ``code`` with ``python -c`` (``env``: variables set on top of this process's); fails the test with
+    the interpreter's stderr if it exits non-zero."""
+    full = None if env is None else os.environ | env
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=full
+    )
     assert done.returncode == 0, done.stderr
     return done

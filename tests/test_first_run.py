@@ -1,8 +1,13 @@
-"""The first ``cvfst simulate`` after the warm-up compiles nothing: a fresh process loads every time-stepping
-kernel it calls from Numba's cache (a cache hit for each, no miss) and writes nothing new into the cache.
+"""The first ``cvfst simulate`` after the warm-up compiles nothing.
 
-This is what ``make install`` (and the Docker image) promise: ``python -m solver.warmup`` fills the cache,
-and no user pays for a compile in their first run.  Counted, not timed.
+This is what ``make install`` (and the Docker image) promise: ``python -m solver.warmup`` prepares the
+kernels, and no user pays for a compile in their first run.  Counted, not timed, in fresh processes with a
+private, initially empty kernel cache (``NUMBA_CACHE_DIR``):
+
+* by default the warm-up builds the kernels ahead of time; the first simulation then loads that build, does
+  not even import Numba, and writes nothing into the cache;
+* with ``CVFST_KERNELS=jit`` (what runs where no build can be made) the warm-up fills Numba's cache; the first
+  simulation loads every kernel it calls from it (a cache hit for each, no miss) and writes nothing new.
 """
 
 from __future__ import annotations
@@ -13,49 +18,44 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
-from solver import _kernels
-
 ROOT = Path(__file__).resolve().parents[1]
 
-# Runs ``cvfst simulate REQUEST`` through the CLI's entry point in this interpreter, then prints the Numba
-# cache statistics of every compiled kernel of solver._kernels that the run called.
+# Runs ``cvfst simulate REQUEST`` through the CLI's entry point in this interpreter, then prints which kernels
+# ran, whether Numba was imported, and (JIT) the cache statistics of every kernel the run called.
 _PROBE = """
 import contextlib, io, json, sys
-from numba.core.registry import CPUDispatcher
 from app.cli import main
 with contextlib.redirect_stdout(io.StringIO()):
     code = main(["simulate", sys.argv[1]])
 from solver import _kernels
 stats = {}
-for name in dir(_kernels):
-    f = getattr(_kernels, name)
-    if isinstance(f, CPUDispatcher) and f.signatures:
-        stats[name] = {"hits": sum(f.stats.cache_hits.values()), "misses": sum(f.stats.cache_misses.values())}
-print(json.dumps({"code": code, "stats": stats}))
+if _kernels.KERNELS == "jit":
+    from numba.core.registry import CPUDispatcher
+    for name in dir(_kernels):
+        f = getattr(_kernels, name)
+        if isinstance(f, CPUDispatcher) and f.signatures:
+            stats[name] = {"hits": sum(f.stats.cache_hits.values()), "misses": sum(f.stats.cache_misses.values())}
+print(json.dumps({"code": code, "kernels": _kernels.KERNELS, "stats": stats,
+                  "numba": sorted(m for m in sys.modules if m.split(".")[0] in ("numba", "llvmlite"))[:3]}))
 """
 
 
-def _env(cache: Path) -> dict[str, str]:
+def _env(cache: Path, **extra: str) -> dict[str, str]:
     keep = {k: v for k, v in os.environ.items() if not k.startswith(("CVFST_", "NUMBA_"))}
-    return keep | {"NUMBA_CACHE_DIR": str(cache), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    return keep | {"NUMBA_CACHE_DIR": str(cache), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"} | extra
 
 
 def _cache_files(cache: Path) -> dict[str, int]:
     return {str(p.relative_to(cache)): p.stat().st_mtime_ns for p in cache.rglob("*") if p.is_file()}
 
 
-def test_the_first_simulation_after_the_warmup_loads_every_kernel_from_the_cache(tmp_path: Path):
-    if not _kernels.HAVE_NUMBA:
-        pytest.fail("numba is a dependency: the kernels must be compiled")
-    cache = tmp_path / "numba-cache"  # empty: the warm-up below compiles into it, as make install does
+def _first_run(tmp_path: Path, **extra: str) -> tuple[dict, dict[str, int], dict[str, int]]:
+    """The warm-up into an empty cache, then a first simulation: its probe output, the cache before and after."""
+    cache = tmp_path / "kernel-cache"  # empty: the warm-up below fills it, as make install does
     cache.mkdir()
-    env = _env(cache)
+    env = _env(cache, **extra)
     subprocess.run([sys.executable, "-m", "solver.warmup"], cwd=ROOT, env=env, check=True, timeout=600)
     warmed = _cache_files(cache)
-    assert any(name.endswith(".nbi") for name in warmed), warmed
-
     # A request unlike the warm-up's (random irregularity, three slabs, another speed): the same types.
     request = tmp_path / "simulation.json"
     request.write_text(json.dumps({"speed": 16.7, "duration": 0.01, "track": {"n_slabs": 3}}))
@@ -65,7 +65,23 @@ def test_the_first_simulation_after_the_warmup_loads_every_kernel_from_the_cache
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout.splitlines()[-1])
     assert out["code"] == 0, done.stderr
+    return out, warmed, _cache_files(cache)
+
+
+def test_the_first_simulation_after_the_warmup_runs_the_ahead_of_time_build_without_numba(tmp_path: Path):
+    out, warmed, after = _first_run(tmp_path)
+    assert any(name.startswith("_cvfst_kernels_") for name in warmed), warmed
+    assert out["kernels"] == "aot", out
+    assert out["numba"] == [], out
+    assert after == warmed
+
+
+def test_with_the_jit_the_first_simulation_loads_every_kernel_from_the_cache(tmp_path: Path):
+    out, warmed, after = _first_run(tmp_path, CVFST_KERNELS="jit")
+    assert not any(name.startswith("_cvfst_kernels_") for name in warmed), warmed
+    assert any(name.endswith(".nbi") for name in warmed), warmed
+    assert out["kernels"] == "jit", out
     assert out["stats"], "the simulation called no compiled kernel"
     for name, counts in out["stats"].items():
         assert counts["misses"] == 0 and counts["hits"] >= 1, (name, counts)
-    assert _cache_files(cache) == warmed  # a compile would have written its result
+    assert after == warmed  # a compile would have written its result

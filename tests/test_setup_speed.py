@@ -73,7 +73,7 @@ def test_mirror_pairs_fall_back_on_an_asymmetric_layout():
     assert left.tolist() == [0, 1, 2, 3] and (right == -1).all()
 
 
-@pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.skipif(not _kernels.COMPILED, reason="numba is not installed")
 def test_kernel_without_mirror_pairs_matches_the_reference(monkeypatch):
     """The plain-product path of the kernel (an asymmetric layout) against the NumPy reference."""
     monkeypatch.setattr(_kernels, "mirror_pairs", lambda x, length: (np.arange(len(x)), np.full(len(x), -1)))

@@ -49,7 +49,7 @@ def test_assembled_stiffness_equals_the_force_functions_unit_steps(track, forces
     system = parked_system(track)
     if forces == "reference":
         system.use_kernel = False  # the NumPy force function
-    elif not _kernels.HAVE_NUMBA:
+    elif not _kernels.COMPILED:
         pytest.skip("numba is not installed")
     K_fd, tr = track_stiffness(system)
     K = track.stiffness.matrix()
@@ -96,7 +96,7 @@ def test_a_track_without_stiffness_on_a_dof_is_refused():
         TrackSolver(TrackModel(design).stiffness)
 
 
-@pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.skipif(not _kernels.COMPILED, reason="numba is not installed")
 @pytest.mark.parametrize("cars", [1, 2])
 def test_static_equilibrium_by_the_structured_solve_equals_the_dense_route(cars):
     """The car(s) at rest on the track: Woodbury over the contact + the structured K_t solve, against the NumPy

@@ -1,32 +1,42 @@
-"""The warm-up compiles every time-stepping kernel for the argument types real runs use: after it, a random-
-irregularity simulation, a smooth one, a two-theory one and an impact test add no new compiled signature
-(so none of them compiles inside a job)."""
+"""The warm-up prepares every time-stepping kernel for the argument types real runs use.
+
+With Numba's JIT (``CVFST_KERNELS=jit``, what runs where no ahead-of-time build can be made): after the
+warm-up, a random-irregularity simulation, a smooth one, a two-theory one and an impact test add no new
+compiled signature (so none of them compiles inside a job), and the signatures the JIT compiled are exactly
+the ones the ahead-of-time build declares (``solver._aot.ENTRY_POINTS``): a kernel called with other types
+would not find its ahead-of-time version.  Run in a fresh interpreter, since this one may hold the
+ahead-of-time build."""
 
 from __future__ import annotations
 
-import pytest
+import json
 
+from tests.probe import run_fresh
+
+_PROBE = """
+import json
+from numba.core.sigutils import normalize_signature
 from app.contract.registry import run
-from solver import _kernels
+from solver import _aot, _kernels
 from solver.warmup import compile_kernels
 
-# The kernels Python calls (the helpers they call are compiled into them).
-JITTED = ("coupled_forces", "zhai_run", "zhai_record", "record_row", "fd_columns")
+assert _kernels.KERNELS == "jit", _kernels.KERNELS
+compile_kernels()
+def signatures():
+    return {name: sorted(str(tuple(s)) for s in getattr(_kernels, name).signatures) for name in _kernels.ENTRIES}
+before = signatures()
+short = {"speed": 22.22, "duration": 0.003, "track": {"n_slabs": 2, "slab_cutoff_hz": 150}}
+run("simulation", short)
+run("simulation", {**short, "irregularity": {"type": "none"}})
+run("simulation", {**short, "theories": ["mindlin", "kirchhoff"]})
+run("impact_test", {"track": {"n_slabs": 1, "slab_cutoff_hz": 150}, "duration": 0.01, "mounted": True})
+declared = {name: [str(tuple(normalize_signature(s)[0]))] for name, s in _aot.ENTRY_POINTS.items()}
+print(json.dumps({"before": before, "after": signatures(), "declared": declared}))
+"""
 
 
-def _signatures() -> dict[str, int]:
-    return {name: len(getattr(_kernels, name).signatures) for name in JITTED}
-
-
-def test_after_the_warmup_real_runs_compile_nothing_new():
-    if not _kernels.HAVE_NUMBA:
-        pytest.fail("numba is a dependency: the kernels must be compiled")
-    compile_kernels()
-    before = _signatures()
-    assert all(n >= 1 for n in before.values()), before
-    short = {"speed": 22.22, "duration": 0.003, "track": {"n_slabs": 2, "slab_cutoff_hz": 150}}
-    run("simulation", short)
-    run("simulation", {**short, "irregularity": {"type": "none"}})
-    run("simulation", {**short, "theories": ["mindlin", "kirchhoff"]})
-    run("impact_test", {"track": {"n_slabs": 1, "slab_cutoff_hz": 150}, "duration": 0.01, "mounted": True})
-    assert _signatures() == before
+def test_after_the_warmup_real_runs_compile_nothing_new_and_the_signatures_are_the_declared_ones():
+    out = json.loads(run_fresh(_PROBE, timeout=600, env={"CVFST_KERNELS": "jit"}).stdout.splitlines()[-1])
+    assert all(len(s) == 1 for s in out["before"].values()), out["before"]
+    assert out["after"] == out["before"]
+    assert out["before"] == out["declared"]

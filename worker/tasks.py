@@ -20,7 +20,7 @@ from celery.exceptions import Reject, SoftTimeLimitExceeded
 from celery.signals import worker_init, worker_process_init, worker_ready, worker_shutdown
 from sqlalchemy.orm import Session
 
-from app.contract.registry import public_scenarios
+from app.contract.registry import public_scenarios, run_with_series
 from app.store import broker, lifecycle
 from app.store.db import dispose_all, retry_unavailable, session_factory, unavailable
 from app.store.models import Job
@@ -329,16 +329,24 @@ def _reaper_loop() -> None:
         _stop_reaper.wait(s.reaper_seconds)
 
 
+WARM_UP_SIMULATION = {"speed": 22.22, "duration": 0.002, "track": {"n_slabs": 3, "slab_cutoff_hz": 100}}
+
+
 @worker_init.connect
 def _warm_kernels(**_: Any) -> None:
-    # Compile (or load from Numba's cache) the time-stepping kernels in the main process, before the pool
-    # forks and before the first job is taken: the children inherit them, and a cold compile (~20 s) never
-    # happens inside a job whose cost estimate did not count it.
-    from solver.warmup import compile_kernels
+    # Build (or find) the time-stepping kernels in the main process, before the pool forks and before the
+    # first job is taken: the children inherit them, and a cold JIT compile (~20 s) never happens inside a
+    # job whose cost estimate did not count it.
+    from solver.warmup import prepare
 
     # print, not the logger: Celery has not configured logging yet when this signal fires.
     try:
-        print(f"cvfst worker: time-stepping kernels ready in {compile_kernels():.1f} s", flush=True)
+        print(f"cvfst worker: {prepare()}", flush=True)
+        # A 2 ms simulation through the runner a job uses loads the rest of a first job's code (the random
+        # irregularity's FFT, the spectra, the result shaping): a fresh worker's first job runs like its second.
+        t0 = time.perf_counter()
+        run_with_series("simulation", WARM_UP_SIMULATION)
+        print(f"cvfst worker: a simulation job's code loaded in {time.perf_counter() - t0:.1f} s", flush=True)
     except Exception as exc:  # the first simulation then compiles them; the worker still serves
         print(f"cvfst worker: kernel warm-up failed: {exc!r}", flush=True)
 

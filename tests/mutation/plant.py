@@ -12,7 +12,7 @@ Numba, three cases:
   as plain Python, no recompilation, still the kernel path (choose tests that call it a few times only);
   ``jit = true`` compiles it instead, in a throw-away cache (about 1 min on the loaded machine);
 * a physics bug planted in the NumPy reference and the kernel alike runs on the reference path (the copy's
-  ``HAVE_NUMBA`` set false, so ``CoupledSystem`` evaluates ``forces_reference`` and steps in plain Python):
+  ``COMPILED`` set false, so ``CoupledSystem`` evaluates ``forces_reference`` and steps in plain Python):
   the same equations, which ``tests/test_kernel_equivalence.py`` holds equal to the kernel, without a
   recompilation per mutation; ``--compiled`` runs them through the recompiled kernel instead;
 * every other mutation reuses the copy's warm Numba cache (the kernel keeps its original mtime).
@@ -43,7 +43,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).with_name("mutations.toml")
 KERNEL = "solver/_kernels.py"
-NUMBA_ON, NUMBA_OFF = "    HAVE_NUMBA = True\n", "    HAVE_NUMBA = False\n"
+NUMBA_ON, NUMBA_OFF = "COMPILED = _BUILT is not None or HAVE_NUMBA\n", "COMPILED = False\n"
 IGNORE = shutil.ignore_patterns(
     ".venv", ".git", "mutants", "var", "__pycache__", "*.pyc", ".pytest_cache", "node_modules"
 )

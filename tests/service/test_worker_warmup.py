@@ -1,5 +1,6 @@
-"""A worker compiles the time-stepping kernels when it starts, before it takes a job: with an empty Numba
-cache, the cache holds the compiled kernels once the worker is up, before anything was submitted."""
+"""A worker prepares the time-stepping kernels when it starts, before it takes a job: with an empty kernel
+cache (``NUMBA_CACHE_DIR``), the cache holds their ahead-of-time build once the worker is up, before anything
+was submitted, and the first job compiles nothing."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 from .conftest import SHORT_SIMULATION, serve_stack, service_env, start_worker, wait_for
 
 
-def test_a_worker_compiles_the_kernels_before_its_first_job(tmp_path: Path):
+def test_a_worker_builds_the_kernels_before_its_first_job(tmp_path: Path):
     cache = tmp_path / "numba-cache"
     cache.mkdir()
     env = service_env(var_dir=str(tmp_path / "var")) | {"NUMBA_CACHE_DIR": str(cache)}
@@ -16,8 +17,9 @@ def test_a_worker_compiles_the_kernels_before_its_first_job(tmp_path: Path):
     worker = start_worker(env, log, "warm")
     try:
         wait_for(lambda: "kernels ready" in log.read_text(), 240, 0.5, what=f"the worker's warm-up\n{worker.tail()}")
-        compiled = {p.name.split("-")[0] for p in cache.rglob("*.nbi")}
-        assert {"_kernels.coupled_forces", "_kernels.zhai_run"} <= compiled, compiled
+        built = [p.name for p in cache.glob("_cvfst_kernels_*")]
+        assert len(built) == 1, sorted(p.name for p in cache.rglob("*"))
+        assert "kernels ready (aot)" in log.read_text(), worker.tail()
         # ... and before the worker announced itself ready to consume
         wait_for(lambda: " ready." in log.read_text(), 60, 0.5, what=f"the worker's ready line\n{worker.tail()}")
         text = log.read_text()
@@ -27,8 +29,8 @@ def test_a_worker_compiles_the_kernels_before_its_first_job(tmp_path: Path):
 
 
 def test_the_first_job_of_a_fresh_embedded_service_compiles_nothing(tmp_path: Path):
-    # cvfst serve (API + supervised worker, SQLite + filesystem broker) on an empty Numba cache: the worker
-    # compiles at its start; its first simulation then writes nothing into the cache (a compile would).
+    # cvfst serve (API + supervised worker, SQLite + filesystem broker) on an empty kernel cache: the worker
+    # builds the kernels at its start; its first simulation then writes nothing into the cache (a compile would).
     cache = tmp_path / "numba-cache"
     cache.mkdir()
     env = service_env(var_dir=str(tmp_path / "var")) | {"NUMBA_CACHE_DIR": str(cache)}
