@@ -17,7 +17,7 @@ from app.contract.registry import Scenario
 
 from ..kinds import public_scenarios
 from ..store import broker, lifecycle
-from ..store.models import TERMINAL, Job, Result, utcnow
+from ..store.models import TERMINAL, Job, Result
 from ..store.settings import Settings
 
 log = logging.getLogger("cvfst.jobs")
@@ -171,16 +171,9 @@ def submit(
         )
 
     job = Job(
-        kind=kind,
-        owner=owner,
-        input=canonical,
-        input_hash=digest,
-        dedup_key=dedup,
-        idempotency_key=idem,
-        estimate_seconds=seconds,
-        max_attempts=settings.max_attempts,
-        progress_message="queued",
-        enqueued_at=utcnow(),  # optimistic: reset to NULL below if the broker cannot take it
+        **lifecycle.queued_job(
+            kind, owner, canonical, digest, seconds, settings.max_attempts, dedup_key=dedup, idempotency_key=idem
+        )
     )
     session.add(job)
     try:

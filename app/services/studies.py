@@ -189,23 +189,14 @@ def submit(
         idempotency_key=idem,
         created_at=now,
     )
+    # dedup_key None: children are never shared (cancelling a study must not cancel another's job)
     rows = [
-        {
-            "kind": spec.kind,
-            "owner": owner,
-            "input": canonical,
-            "input_hash": job_service.input_hash(spec.kind, canonical),
-            "dedup_key": None,  # children are never shared: cancelling a study must not cancel another's job
-            "estimate_seconds": seconds,
-            "max_attempts": settings.max_attempts,
-            "progress_message": "queued",
-            "created_at": now,
-            "enqueued_at": now,  # optimistic, as for jobs: reset if the broker cannot take it
-            "study_id": study.id,
-            "study_index": i,
-        }
+        lifecycle.queued_job(
+            spec.kind, owner, canonical, job_service.input_hash(spec.kind, canonical), seconds,
+            settings.max_attempts, dedup_key=None, study_id=study.id, study_index=i, created_at=now, enqueued_at=now,
+        )
         for i, (canonical, seconds) in enumerate(children)
-    ]
+    ]  # fmt: skip
     try:
         session.add(study)
         session.flush()  # the study row first (the children's foreign key), in the same transaction

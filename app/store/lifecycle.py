@@ -208,6 +208,26 @@ def mark_unsent(session: Session, job_ids: Sequence[str]) -> None:
     session.commit()
 
 
+def queued_job(
+    kind: str, owner: str | None, canonical: str, digest: str, seconds: float, max_attempts: int, **more: Any
+) -> dict[str, Any]:
+    """The attributes of a new queued job (for ``Job(**…)`` or :func:`insert_jobs`); ``more``: the rest
+    (dedup and idempotency keys of a job, the study and index of a study's child)."""
+    now = utcnow()
+    return {
+        "kind": kind,
+        "owner": owner,
+        "input": canonical,
+        "input_hash": digest,
+        "estimate_seconds": seconds,
+        "max_attempts": max_attempts,
+        "progress_message": "queued",
+        "created_at": now,
+        "enqueued_at": now,  # optimistic: reset to NULL if the broker cannot take it
+        **more,
+    }
+
+
 def insert_jobs(session: Session, rows: list[dict[str, Any]]) -> list[str]:
     """Insert many queued jobs (``rows``: Job attributes; the id is generated here) in one executemany in the
     caller's transaction, which commits them; returns their ids.  For a study's children: a thousand ORM
