@@ -116,12 +116,13 @@ def load() -> ModuleType | None:
 
 
 def build(timeout: float = 600.0) -> Path:
-    """Build the kernels for the present source into the kernel cache (unless built already); their file.
+    """Build the kernels for the present source into the kernel cache (unless a build that loads is there
+    already: a damaged one is replaced); their file.
 
     Raises ``RuntimeError`` with the compiler's output when the build fails (no C compiler, say).
     """
     target = built_path()
-    if target.is_file():
+    if target.is_file() and load() is not None:
         return target
     env = dict(os.environ, CVFST_KERNELS="jit")  # the builder needs the Numba-decorated kernels
     done = subprocess.run(

@@ -98,12 +98,19 @@ def test_a_build_is_loaded_for_its_own_source_only(tmp_path: Path, monkeypatch: 
     assert _aot.load() is None
 
 
-def test_a_damaged_build_falls_back_to_the_jit_with_a_message(tmp_path: Path, monkeypatch, capsys):
+def test_a_damaged_build_falls_back_to_the_jit_with_a_message_and_the_warmup_replaces_it(
+    tmp_path: Path, monkeypatch, capsys
+):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("CVFST_KERNELS", raising=False)
-    _aot.built_path().write_bytes(b"not a shared library")
+    damaged = _aot.built_path()
+    damaged.write_bytes(b"not a shared library")
     assert _aot.load() is None
     assert "do not load" in capsys.readouterr().err
+    # the warm-up's build: a fresh one in its place (compiled in a subprocess into this empty cache, ~20 s)
+    assert _aot.build() == damaged
+    module = _aot.load()
+    assert module is not None and all(callable(getattr(module, name)) for name in _aot.ENTRY_POINTS)
 
 
 def test_cvfst_kernels_jit_ignores_a_build_and_other_values_are_refused(tmp_path: Path, monkeypatch):
