@@ -25,6 +25,28 @@ def test_every_lazy_runner_and_estimate_is_the_function_it_names():
     assert SCENARIOS["modal_analysis"].estimate.resolve() is costs.estimate_modal_cost
 
 
+def test_every_lazy_model_is_the_model_it_names():
+    from pydantic import BaseModel
+
+    for kind, s in SCENARIOS.items():
+        for field, model in ((s.request_type, s.request_model), (s.result_type, s.result_model)):
+            assert isinstance(field, lazy), (kind, field)
+            module, name = field.target.split(":")
+            assert model is getattr(importlib.import_module(module), name)
+            assert issubclass(model, BaseModel), (kind, model)
+    from app.contract.simulation import SimulationRequest
+
+    assert SCENARIOS["simulation"].request_model is SimulationRequest
+
+
+def test_a_scenario_given_its_models_reads_them_back():
+    from app.contract.testing import TEST_SCENARIOS, SleepRequest
+
+    s = TEST_SCENARIOS["_sleep"]
+    assert s.request_model is SleepRequest and s.result_model is None
+    assert s.validate({"seconds": 0}).seconds == 0
+
+
 def test_a_lazy_function_passes_its_arguments_and_result_through():
     join = lazy("os.path:join")
     assert join("a", "b") == "a/b"

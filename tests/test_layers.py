@@ -14,6 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # Prints {imported module: [modules it loaded first]} for the modules named on the command line (a package
@@ -155,6 +157,32 @@ def test_cvfst_simulate_loads_no_scipy_signal(tmp_path: Path) -> None:
     assert "solver.signal.bands" in modules and "solver._kernels" in modules  # the probe saw the run
 
 
+# The modules of each kind's request and result models: pydantic builds a module's models when it is imported
+# (about 30 ms of a process for the kinds a command does not run), so the registry names them lazily.
+KIND_MODULES = (
+    "app.contract.modal", "app.contract.simulation", "app.contract.impact", "app.contract.receptance",
+    "app.contract.signal",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("command", "body", "own", "also_forbidden"),
+    [
+        ("modal", {"theories": ["mindlin"], "n_modes": 5}, "app.contract.modal", ()),
+        ("simulate", {"speed": 22.22, "duration": 0.002, "track": {"n_slabs": 1}}, "app.contract.simulation", ()),
+    ],
+)
+def test_a_command_builds_the_models_of_its_own_kind_only(
+    tmp_path: Path, command: str, body: dict, own: str, also_forbidden: tuple[str, ...]
+) -> None:
+    request = tmp_path / "request.json"
+    request.write_text(json.dumps(body))
+    modules = loaded_by_command(tmp_path, command, str(request))
+    assert own in modules  # the probe saw the request validated
+    assert [m for m in modules if m in KIND_MODULES and m != own] == []
+    assert [m for m in modules if inside(m, also_forbidden)] == []
+
+
 def test_the_api_starts_without_signal_processing_numba_or_figures(tmp_path: Path) -> None:
     # Routes that draw or downsample import matplotlib and the contract's shaping (scipy.signal) when called.
     loaded = loaded_by(tmp_path, "app.main")
@@ -163,11 +191,12 @@ def test_the_api_starts_without_signal_processing_numba_or_figures(tmp_path: Pat
     assert offenders(loaded, forbidden) == {}
 
 
-def test_the_registry_loads_no_runner_and_no_cost_model(tmp_path: Path) -> None:
-    # The registry names its runners and cost estimates; they are imported when a job of their kind runs.
+def test_the_registry_loads_no_runner_no_cost_model_and_no_kinds_models(tmp_path: Path) -> None:
+    # The registry names its runners, cost estimates and each kind's request and result models; they are
+    # imported when a request of their kind is validated or run.
     loaded = loaded_by(tmp_path, "app.contract.registry")
     lazy = ("app.contract.runners", "app.contract.costs", "app.contract.shaping", "numba", "scipy.signal")
-    assert offenders(loaded, lazy) == {}
+    assert offenders(loaded, lazy + KIND_MODULES + ("app.contract.track",)) == {}
 
 
 IMPORTS_WORKER = re.compile(r"^\s*(import worker\b|from worker\b)", re.MULTILINE)

@@ -21,12 +21,7 @@ from pydantic import BaseModel
 
 from .card import IMPACT_CARD, MODAL_CARD, SIMULATION_CARD, TRACK_RECEPTANCE_CARD, Card
 from .common import InputWarning, ResultModel
-from .impact import ImpactTestRequest, ImpactTestResult
-from .modal import ModalAnalysisRequest, ModalAnalysisResult
 from .plausible import input_warnings
-from .receptance import TrackReceptanceRequest, TrackReceptanceResult
-from .signal import SignalAnalysisRequest, SignalAnalysisResult
-from .simulation import SimulationRequest, SimulationRunResult
 from .studies import IMPACT_STUDY, MODAL_STUDY, SIMULATION_STUDY, TRACK_RECEPTANCE_STUDY, StudyRole
 
 __all__ = [
@@ -56,15 +51,17 @@ def no_progress(fraction: float, message: str) -> None:
 
 
 class lazy:  # noqa: N801 - used like a function: ``lazy("module:function")``
-    """A function named ``"module:function"``, imported at its first call.
+    """A function (or a class) named ``"module:name"``, imported at its first call (its first :meth:`resolve`).
 
-    The runners and cost estimates import the time-stepping solver (Numba, SciPy's signal processing): a
+    The runners and cost estimates import the time-stepping solver (Numba, SciPy's signal processing), and
+    each kind's request and result models are pydantic models built when their module is imported: a
     command that runs one kind, or only validates requests, must not pay for every other kind's imports.
 
     Parameters
     ----------
     target : str
-        ``"package.module:function"``, e.g. ``"app.contract.runners:build_simulation"``.
+        ``"package.module:function"``, e.g. ``"app.contract.runners:build_simulation"`` or
+        ``"app.contract.modal:ModalAnalysisRequest"``.
     """
 
     __slots__ = ("_function", "target")
@@ -76,7 +73,7 @@ class lazy:  # noqa: N801 - used like a function: ``lazy("module:function")``
         self._function: Callable[..., Any] | None = None
 
     def resolve(self) -> Callable[..., Any]:
-        """The function itself (imported now if it was not yet)."""
+        """The function (or class) itself (imported now if it was not yet)."""
         if self._function is None:
             module, name = self.target.split(":", 1)
             self._function = getattr(importlib.import_module(module), name)
@@ -97,13 +94,16 @@ class Scenario:
     the large float arrays that belong to it (stored separately by the service; ``{}`` when there are none).
     ``runner`` and ``estimate`` are any callables; the registry's own are :class:`lazy` (imported at their
     first call), so that importing the registry, or validating a request, loads no solver it does not need.
+    ``request_type`` and ``result_type`` are the models themselves or :class:`lazy` names of them; the
+    registry's are lazy, so that a command loads (and pydantic builds) the models of its own kind only.
+    Read them as :attr:`request_model` and :attr:`result_model`.
     """
 
     kind: str
-    request_model: type[BaseModel]
+    request_type: type[BaseModel] | lazy
     runner: Callable[[Any, Progress], tuple[BaseModel | dict[str, Any], Arrays]]
     estimate: Callable[[Any], dict[str, float]]
-    result_model: type[BaseModel] | None = None  # the JSON result's model, for the API's documentation
+    result_type: type[BaseModel] | lazy | None = None  # the JSON result's model, for the API's documentation
     collection: str = ""  # the submission URL's last segment: POST /v1/<collection>; default kind + "s"
     label: str = ""  # for people: "Modal analysis"; default from the kind
     title: str = ""  # the report's title; default the label
@@ -121,6 +121,16 @@ class Scenario:
             object.__setattr__(self, "label", words[:1].upper() + words[1:])
         if not self.title:
             object.__setattr__(self, "title", self.label)
+
+    @property
+    def request_model(self) -> type[BaseModel]:
+        """The request model (imported now if the registry named it and it was not yet)."""
+        return _resolved(self.request_type)
+
+    @property
+    def result_model(self) -> type[BaseModel] | None:
+        """The JSON result's model, if the kind has one (imported now if named and not yet)."""
+        return None if self.result_type is None else _resolved(self.result_type)
 
     @property
     def url(self) -> str:
@@ -148,15 +158,19 @@ class Scenario:
         return {**result, "warnings": warnings}, arrays
 
 
+def _resolved(model: type[BaseModel] | lazy) -> type[BaseModel]:
+    return model.resolve() if isinstance(model, lazy) else model
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.kind: s
     for s in (
         Scenario(
             "modal_analysis",
-            ModalAnalysisRequest,
+            lazy("app.contract.modal:ModalAnalysisRequest"),
             lazy("app.contract.runners:build_modal_analysis"),
             lazy("app.contract.costs:estimate_modal_cost"),
-            ModalAnalysisResult,
+            lazy("app.contract.modal:ModalAnalysisResult"),
             collection="modal-analyses",
             title="Modal analysis of a floating slab",
             command="modal",
@@ -167,10 +181,10 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "simulation",
-            SimulationRequest,
+            lazy("app.contract.simulation:SimulationRequest"),
             lazy("app.contract.runners:build_simulation"),
             lazy("app.contract.costs:estimate_simulation_cost"),
-            SimulationRunResult,
+            lazy("app.contract.simulation:SimulationRunResult"),
             title="Vehicle - floating slab track simulation",
             command="simulate",
             study=SIMULATION_STUDY,
@@ -179,10 +193,10 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "impact_test",
-            ImpactTestRequest,
+            lazy("app.contract.impact:ImpactTestRequest"),
             lazy("app.contract.runners:build_impact_test"),
             lazy("app.contract.costs:estimate_impact_cost"),
-            ImpactTestResult,
+            lazy("app.contract.impact:ImpactTestResult"),
             title="Hammer impact test",
             command="impact",
             study=IMPACT_STUDY,
@@ -191,10 +205,10 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "signal_analysis",
-            SignalAnalysisRequest,
+            lazy("app.contract.signal:SignalAnalysisRequest"),
             lazy("app.contract.runners:build_signal_analysis"),
             lazy("app.contract.costs:estimate_signal_analysis_cost"),
-            SignalAnalysisResult,
+            lazy("app.contract.signal:SignalAnalysisResult"),
             collection="signal-analyses",
             title="Analysis of a measured signal",
             command="spectrum",
@@ -202,10 +216,10 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "track_receptance",
-            TrackReceptanceRequest,
+            lazy("app.contract.receptance:TrackReceptanceRequest"),
             lazy("app.contract.runners:build_track_receptance"),
             lazy("app.contract.costs:estimate_track_receptance_cost"),
-            TrackReceptanceResult,
+            lazy("app.contract.receptance:TrackReceptanceResult"),
             label="Track receptance",
             title="Track receptance, decay rate and force transmissibility",
             command="receptance",

@@ -31,45 +31,22 @@ from solver.track import TrackModel
 from solver.vehicle import Train, Vehicle
 
 from .common import SeriesInfo
-from .impact import FRFSummary, ImpactTestRequest, ImpactTestResult
-from .modal import (
-    MODE_SHAPE_UNITS,
-    ModalAnalysisRequest,
-    ModalAnalysisResult,
-    ModeInfo,
-    ModeShapes,
-    SizeRatios,
-    SpringSummary,
-    TheoryResult,
-    mode_shape_array_name,
-    theory_fields,
-)
-from .receptance import (
-    BandLevels,
-    DecayRate,
-    FrequencyCurve,
-    TrackReceptanceRequest,
-    TrackReceptanceResult,
-    TransferReceptances,
-)
 from .registry import Arrays, Progress, no_progress
-from .signal import SignalAnalysisRequest, SignalAnalysisResult
-from .simulation import (
-    ProfileIrregularityModel,
-    RandomIrregularityModel,
-    SimulationRequest,
-    SimulationRunResult,
-    TheoryRun,
-    WheelFlatModel,
-    defect_dx,
-)
 
 if TYPE_CHECKING:
     from solver.dynamics import WheelProfile
     from solver.records import Signal
 
+    from .impact import ImpactTestRequest, ImpactTestResult
+    from .modal import ModalAnalysisRequest, ModalAnalysisResult, ModeInfo, ModeShapes, TheoryResult
+    from .receptance import TrackReceptanceRequest, TrackReceptanceResult
+    from .signal import SignalAnalysisRequest, SignalAnalysisResult
+    from .simulation import SimulationRequest, SimulationRunResult, WheelFlatModel
+
 # The time-stepping solver (Numba), the hammer test and the signal processing (scipy.signal) are imported by
-# the runners that use them: a modal analysis loads none of them.
+# the runners that use them: a modal analysis loads none of them.  So are the kinds' own models (their module
+# is already loaded when a request of the kind has been validated): a command loads, and pydantic builds,
+# only its own kind's.
 
 __all__ = [
     "RIGID_LABELS",
@@ -94,6 +71,8 @@ RIGID_LABELS = {(1, 1): "heave", (2, 1): "pitch", (1, 2): "roll"}
 
 
 def _mode_infos(modes: PlateModes, indices: np.ndarray, kind: str) -> list[ModeInfo]:
+    from .modal import ModeInfo
+
     omega = modes.omega_parameter
     return [
         ModeInfo(
@@ -114,6 +93,8 @@ def _mode_shapes(
 ) -> ModeShapes:
     """The shapes of the rigid then the elastic modes on the grid, each field into ``arrays``; the JSON keeps
     their names, shape and order."""
+    from .modal import MODE_SHAPE_UNITS, ModeShapes, mode_shape_array_name, theory_fields
+
     names = {}
     indices = np.concatenate([rigid, elastic])
     for field in theory_fields(modes.theory):
@@ -134,6 +115,8 @@ def _mode_shapes(
 
 
 def _theory_result(modes: PlateModes, n_modes: int, grid: tuple[int, int] | None, arrays: Arrays) -> TheoryResult:
+    from .modal import TheoryResult
+
     elastic = modes.elastic[:n_modes]
     rigid = modes.rigid
     return TheoryResult(
@@ -158,6 +141,8 @@ def build_modal_analysis(
 ) -> tuple[ModalAnalysisResult, Arrays]:
     """Run a modal analysis request: its :class:`ModalAnalysisResult` and, with ``mode_shape_grid``, the mode
     shapes as arrays ``mode_shapes.<theory>.<field>`` of shape (n_shapes, ny, nx), rigid modes first."""
+    from .modal import ModalAnalysisResult, SizeRatios, SpringSummary
+
     slab = request.slab.to_slab()
     springs = None
     if request.springs is not None:
@@ -292,6 +277,8 @@ def _irregularity(
 ) -> tuple[TrackIrregularity | None, dict[str, Any]]:
     """The request's irregularity sample (with its rail defects added) and its summary; ``semi_axis``: the
     contact patch's along the track, m."""
+    from .simulation import ProfileIrregularityModel, RandomIrregularityModel, defect_dx
+
     rail_defects = rail_defects or []
     if isinstance(model, RandomIrregularityModel):
         irr = random_irregularity(
@@ -368,6 +355,8 @@ def excitation(
     rolls ``s = v t`` from its start position (the convention of :class:`solver.dynamics.WheelProfile`,
     sample 0 of the table in contact at t = 0), so ``phase = (position − x_start) mod 2πR``.
     """
+    from .simulation import WheelFlatModel
+
     model = request.irregularity
     rail = [d.to_solver() for d in model.defects if not isinstance(d, WheelFlatModel)]
     flats = [d for d in model.defects if isinstance(d, WheelFlatModel)]
@@ -438,6 +427,7 @@ def build_simulation(
     from solver.simulation import simulate
 
     from .shaping import compare_runs
+    from .simulation import SimulationRunResult, TheoryRun
 
     t0 = time.perf_counter()
     theories = request.run_theories
@@ -528,6 +518,8 @@ def build_impact_test(request: ImpactTestRequest, progress: Progress = no_progre
     """Run a hammer test request: its :class:`ImpactTestResult` and the full series and FRFs."""
     from solver.impact import HalfSine, SampledForce, hammer_test
 
+    from .impact import FRFSummary, ImpactTestResult
+
     t0 = time.perf_counter()
     progress(0.0, f"{request.theory} slab modal analysis")
     tm = TrackModel(request.track_model())
@@ -601,6 +593,8 @@ def build_signal_analysis(
     """Spectrum summary and one-third-octave levels of a measured signal (:class:`SignalAnalysisResult`)."""
     from solver.records import Signal  # not solver.simulation: a measured record needs no time stepping
 
+    from .signal import SignalAnalysisResult
+
     progress(0.0, "spectra and one-third-octave levels")
     dt = request.resolved_time_step
     n = request.n_samples
@@ -649,6 +643,8 @@ def build_track_receptance(
     and ``transfer_phase_rad`` over ``frequency_hz``.
     """
     from solver.receptance import track_receptance  # the eigen-solver's module: loaded by this kind only
+
+    from .receptance import BandLevels, DecayRate, FrequencyCurve, TrackReceptanceResult, TransferReceptances
 
     t0 = time.perf_counter()
     progress(0.0, f"{request.theory} slab modal analysis and the track's complex modes")
