@@ -168,7 +168,13 @@ KIND_MODULES = (
 @pytest.mark.parametrize(
     ("command", "body", "own", "also_forbidden"),
     [
-        ("modal", {"theories": ["mindlin"], "n_modes": 5}, "app.contract.modal", ()),
+        # a modal analysis needs neither the track's request models nor the track, car and irregularity solver
+        (
+            "modal",
+            {"theories": ["mindlin"], "n_modes": 5},
+            "app.contract.modal",
+            ("app.contract.track", "solver.track", "solver.vehicle", "solver.irregularity", "solver.defects"),
+        ),
         ("simulate", {"speed": 22.22, "duration": 0.002, "track": {"n_slabs": 1}}, "app.contract.simulation", ()),
     ],
 )

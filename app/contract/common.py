@@ -19,6 +19,7 @@ from . import plausible as P
 
 __all__ = [
     "BASIS_DESCRIPTION",
+    "MAX_OUTPUT_VALUES",
     "MAX_POINTS",
     "Basis",
     "ChannelSpectrum",
@@ -42,6 +43,7 @@ __all__ = [
 ]
 
 MAX_POINTS = 100  # observed or response points of one run
+MAX_OUTPUT_VALUES = 20_000_000  # recorded samples × channels of one run, or mode-shape values (160 MB of float64)
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]

@@ -18,6 +18,7 @@ from solver.plate import default_terms, paper_terms
 from . import plausible as P
 from .common import (
     BASIS_DESCRIPTION,
+    MAX_OUTPUT_VALUES,
     Basis,
     InputWarning,
     Positive,
@@ -32,7 +33,6 @@ from .common import (
     resolve_basis,
     warnings_field,
 )
-from .track import MAX_OUTPUT_VALUES
 
 __all__ = [
     "MAX_TERMS",

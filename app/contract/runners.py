@@ -22,19 +22,15 @@ import numpy as np
 
 from solver import __version__
 from solver._blas import single_threaded_blas
-from solver.contact import ContactParameters
-from solver.defects import DEFAULT_TABLE_SPACING, RailJoint, wheel_flat_table, with_defects
-from solver.irregularity import TrackIrregularity, contact_filtered, profile_irregularity, random_irregularity
 from solver.plate import PlateModes, modal_analysis
 from solver.slab import SpringSupport
-from solver.track import TrackModel
-from solver.vehicle import Train, Vehicle
 
 from .common import SeriesInfo
 from .registry import Arrays, Progress, no_progress
 
 if TYPE_CHECKING:
     from solver.dynamics import WheelProfile
+    from solver.irregularity import TrackIrregularity
     from solver.records import Signal
 
     from .impact import ImpactTestRequest, ImpactTestResult
@@ -44,9 +40,9 @@ if TYPE_CHECKING:
     from .simulation import SimulationRequest, SimulationRunResult, WheelFlatModel
 
 # The time-stepping solver (Numba), the hammer test and the signal processing (scipy.signal) are imported by
-# the runners that use them: a modal analysis loads none of them.  So are the kinds' own models (their module
-# is already loaded when a request of the kind has been validated): a command loads, and pydantic builds,
-# only its own kind's.
+# the runners that use them: a modal analysis loads none of them, nor the track, car and irregularity modules.
+# So are the kinds' own models (their module is already loaded when a request of the kind has been
+# validated): a command loads, and pydantic builds, only its own kind's.
 
 __all__ = [
     "RIGID_LABELS",
@@ -277,6 +273,9 @@ def _irregularity(
 ) -> tuple[TrackIrregularity | None, dict[str, Any]]:
     """The request's irregularity sample (with its rail defects added) and its summary; ``semi_axis``: the
     contact patch's along the track, m."""
+    from solver.defects import with_defects
+    from solver.irregularity import contact_filtered, profile_irregularity, random_irregularity
+
     from .simulation import ProfileIrregularityModel, RandomIrregularityModel, defect_dx
 
     rail_defects = rail_defects or []
@@ -340,6 +339,8 @@ def flat_strike_position(request: SimulationRequest, flat: WheelFlatModel) -> fl
 
 def wheelset_start_positions(request: SimulationRequest) -> np.ndarray:
     """Each wheelset's position at t = 0 (m, train order: car 1's wheelset 1 first), as ``simulate`` places them."""
+    from solver.vehicle import Train, Vehicle
+
     train = Train(Vehicle(request.vehicle_parameters()), request.cars, request.car_length)
     offsets = train.wheelset_offsets
     return request.placement().x_front + (offsets - offsets[0])
@@ -355,6 +356,8 @@ def excitation(
     rolls ``s = v t`` from its start position (the convention of :class:`solver.dynamics.WheelProfile`,
     sample 0 of the table in contact at t = 0), so ``phase = (position − x_start) mod 2πR``.
     """
+    from solver.defects import DEFAULT_TABLE_SPACING, RailJoint, wheel_flat_table
+
     from .simulation import WheelFlatModel
 
     model = request.irregularity
@@ -424,7 +427,10 @@ def build_simulation(
     is the top level (arrays ``<signal>``), each other one's is ``runs.<theory>`` (arrays
     ``<theory>.<signal>``), and with both theories ``comparison`` holds the kirchhoff − mindlin differences.
     """
+    from solver.contact import ContactParameters
     from solver.simulation import simulate
+    from solver.track import TrackModel
+    from solver.vehicle import Vehicle
 
     from .shaping import compare_runs
     from .simulation import SimulationRunResult, TheoryRun
@@ -517,6 +523,7 @@ def build_simulation(
 def build_impact_test(request: ImpactTestRequest, progress: Progress = no_progress) -> tuple[ImpactTestResult, Arrays]:
     """Run a hammer test request: its :class:`ImpactTestResult` and the full series and FRFs."""
     from solver.impact import HalfSine, SampledForce, hammer_test
+    from solver.track import TrackModel
 
     from .impact import FRFSummary, ImpactTestResult
 
@@ -643,6 +650,7 @@ def build_track_receptance(
     and ``transfer_phase_rad`` over ``frequency_hz``.
     """
     from solver.receptance import track_receptance  # the eigen-solver's module: loaded by this kind only
+    from solver.track import TrackModel
 
     from .receptance import BandLevels, DecayRate, FrequencyCurve, TrackReceptanceResult, TransferReceptances
 

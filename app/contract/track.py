@@ -18,6 +18,7 @@ from solver.track import FastenerParameters, FloatingSlabTrack, RailParameters, 
 from . import plausible as P
 from .common import (
     BASIS_DESCRIPTION,
+    MAX_OUTPUT_VALUES,
     Basis,
     NonNegative,
     Point,
@@ -53,7 +54,6 @@ __all__ = [
 MAX_SLABS = 40
 MAX_PER_SLAB = 500  # fasteners per rail or springs per slab
 MAX_RAIL_MODES = 4000
-MAX_OUTPUT_VALUES = 20_000_000  # recorded samples × channels of one run (160 MB of float64)
 
 RAIL = RailParameters()
 FASTENER = FastenerParameters()
