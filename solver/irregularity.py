@@ -715,8 +715,6 @@ def contact_filtered(irregularity: TrackIrregularity, semi_axis: float) -> Track
         the patch's chord weighting (support ``|s| ≤ a``) applied by FFT on a zero-padded grid, so the
         ends blend with the smooth track beyond them and no wave wraps around.
     """
-    from scipy import fft as sp_fft  # here, as j1 in contact_filter_gain
-
     a = float(semi_axis)
     if not (math.isfinite(a) and a > 0):
         raise ValueError(f"semi_axis must be finite and > 0 m, got {semi_axis!r}")
@@ -730,7 +728,25 @@ def contact_filtered(irregularity: TrackIrregularity, semi_axis: float) -> Track
         rails = irregularity.at(grid)
     n = grid.size
     # The kernel reaches a/h samples either side; the pad keeps the circular convolution linear.
-    n_fft = sp_fft.next_fast_len(n + 8 * math.ceil(a / h) + 16, real=True)
-    gain = contact_filter_gain(2.0 * np.pi * sp_fft.rfftfreq(n_fft, h), a)
-    z_left, z_right = (sp_fft.irfft(sp_fft.rfft(z, n_fft) * gain, n_fft)[:n] for z in (rails.z_left, rails.z_right))
+    n_fft = _fast_real_fft_length(n + 8 * math.ceil(a / h) + 16)
+    gain = contact_filter_gain(2.0 * np.pi * np.fft.rfftfreq(n_fft, h), a)
+    z_left, z_right = (np.fft.irfft(np.fft.rfft(z, n_fft) * gain, n_fft)[:n] for z in (rails.z_left, rails.z_right))
     return TrackIrregularity(x=grid, z_left=z_left, z_right=z_right, y_left=rails.y_left, y_right=rails.y_right)
+
+
+def _fast_real_fft_length(n: int) -> int:
+    """The smallest ``2^i 3^j 5^k ≥ n`` (``n ≥ 1``): a fast length of a real FFT, the one that
+    ``scipy.fft.next_fast_len(n, real=True)`` gives, without importing scipy.fft (15 ms of a process).
+
+    >>> [_fast_real_fft_length(n) for n in (1, 7, 11, 97, 1001)]
+    [1, 8, 12, 100, 1024]
+    """
+    best = 1 << (n - 1).bit_length()  # the power of two
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            best = min(best, p35 << (-(-n // p35) - 1).bit_length())  # p35 times the power of two reaching n
+            p35 *= 3
+        p5 *= 5
+    return best

@@ -112,6 +112,17 @@ def test_a_sinusoid_is_scaled_by_the_gain_and_a_nonuniform_profile_is_resampled(
     assert_close("outn.z_left[coarse]", outn.z_left[coarse], g * np.cos(TWO_PI * outn.x[coarse] / 0.05), atol=0.03)
 
 
+def test_the_filter_pads_to_scipys_fast_length_of_a_real_fft():
+    # The filter's FFTs are NumPy's; their padded length is the one scipy.fft.next_fast_len would choose.
+    from scipy.fft import next_fast_len
+
+    from solver.irregularity import _fast_real_fft_length
+
+    rng = np.random.default_rng(7)
+    sizes = [*range(1, 5001), *rng.integers(5001, 2**40, 500).tolist()]
+    assert [_fast_real_fft_length(n) for n in sizes] == [next_fast_len(n, real=True) for n in sizes]
+
+
 def test_filtered_psd_is_the_short_wave_psd_times_the_squared_gain():
     # One rail's short-wave sample (200 m, 80 000 points), Welch with 8192-point segments (0.049 1/m
     # resolution, ~40 averages): in each octave of 4-64 1/m the median of estimate / (|H|² S) is 1 within

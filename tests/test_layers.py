@@ -148,12 +148,14 @@ def test_cvfst_spectrum_loads_no_time_stepping(tmp_path: Path) -> None:
     assert "solver.signal.spectra" in modules  # the probe saw the spectra computed
 
 
-def test_cvfst_simulate_loads_no_scipy_signal(tmp_path: Path) -> None:
+def test_cvfst_simulate_loads_no_scipy_signal_or_fft(tmp_path: Path) -> None:
     # The run's spectra and one-third-octave bands are NumPy; scipy.signal would add about 1 s to the process.
+    # The contact filter's FFTs are NumPy's too (scipy.fft: 15 ms more; its Bessel function is scipy.special's).
     request = tmp_path / "simulation.json"
     request.write_text(json.dumps({"speed": 22.22, "duration": 0.002, "track": {"n_slabs": 1}}))
     modules = loaded_by_command(tmp_path, "simulate", str(request))
-    assert [m for m in modules if inside(m, ("scipy.signal", "scipy.stats"))] == []
+    assert [m for m in modules if inside(m, ("scipy.signal", "scipy.stats", "scipy.fft"))] == []
+    assert "scipy.special" in modules  # the probe saw the contact filter applied
     assert "solver.signal.bands" in modules and "solver._kernels" in modules  # the probe saw the run
 
 
