@@ -55,8 +55,7 @@ def _run_scenario(kind: str, path: str, series: str | None = None) -> int:
         np.savez(series, **arrays)
     elif arrays and kind == "modal_analysis":  # the JSON names the mode shapes; their values are in the arrays
         print(f"cvfst: the mode shapes ({', '.join(arrays)}) are not saved: add --series OUT.npz", file=sys.stderr)
-    json.dump(result, sys.stdout, indent=1)
-    sys.stdout.write("\n")
+    cli_remote.print_json(result)
     return 0
 
 
@@ -133,8 +132,7 @@ def _spectrum(path: str, args: Any) -> int:
         import numpy as np
 
         np.savez(args.series, **arrays)
-    json.dump(result, sys.stdout, indent=1)
-    sys.stdout.write("\n")
+    cli_remote.print_json(result)
     return 0
 
 

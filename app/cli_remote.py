@@ -121,9 +121,11 @@ class _ProgressBar:
             self.drawn = False
 
 
-def _print_json(data: Any) -> None:
-    json.dump(data, sys.stdout, indent=1)
-    sys.stdout.write("\n")
+def print_json(data: Any) -> None:
+    """``data`` as indented JSON on stdout, in one write: ``json.dump`` writes each of its (tens of thousands
+    of) pieces to the stream, one system call each when Python's output is unbuffered (``PYTHONUNBUFFERED=1``,
+    as in the Docker image): 30 ms of a ``cvfst simulate`` process against 8 ms."""
+    sys.stdout.write(json.dumps(data, indent=1) + "\n")
 
 
 def _fail(message: str, code: int) -> int:
@@ -163,13 +165,13 @@ def _submit(client: Any, args: argparse.Namespace) -> int:
             study = client.submit_study(
                 **{k: payload[k] for k in fields if k in payload}, wait=args.wait, timeout=args.timeout, on_progress=bar
             )
-            _print_json(study.model_dump(mode="json") if args.wait else _summary(study))
+            print_json(study.model_dump(mode="json") if args.wait else _summary(study))
             return EXIT_OK
         job = client.submit(kind, payload, wait=args.wait, timeout=args.timeout, force=args.force, on_progress=bar)
     finally:
         if bar is not None:
             bar.finish()
-    _print_json(job.model_dump(mode="json"))
+    print_json(job.model_dump(mode="json"))
     return EXIT_OK
 
 
@@ -188,7 +190,7 @@ def _find(client: Any, job_id: str, on_job: Any, on_study: Any) -> Any:
 
 def _status(client: Any, args: argparse.Namespace) -> int:
     obj = _find(client, args.id, client.job, client.study)
-    _print_json(_summary(obj) if hasattr(obj, "designs") else obj.model_dump(mode="json", exclude={"result"}))
+    print_json(_summary(obj) if hasattr(obj, "designs") else obj.model_dump(mode="json", exclude={"result"}))
     return EXIT_OK
 
 
@@ -204,7 +206,7 @@ def _result(client: Any, args: argparse.Namespace) -> int:
         if args.csv:
             sys.stdout.write(client.signal_csv(args.id, args.signal, **query))
         else:
-            _print_json(client.signal(args.id, args.signal, **query))
+            print_json(client.signal(args.id, args.signal, **query))
         return EXIT_OK
 
     def study_table(study_id: str) -> Any:
@@ -217,13 +219,13 @@ def _result(client: Any, args: argparse.Namespace) -> int:
     if isinstance(out, str):
         sys.stdout.write(out)
     else:
-        _print_json(out)
+        print_json(out)
     return EXIT_OK
 
 
 def _cancel(client: Any, args: argparse.Namespace) -> int:
     obj = _find(client, args.id, client.cancel, client.cancel_study)
-    _print_json(_summary(obj) if hasattr(obj, "designs") else obj.model_dump(mode="json", exclude={"result"}))
+    print_json(_summary(obj) if hasattr(obj, "designs") else obj.model_dump(mode="json", exclude={"result"}))
     return EXIT_OK
 
 
@@ -259,7 +261,7 @@ def jobs_table(jobs: list[Any]) -> str:
 def _jobs(client: Any, args: argparse.Namespace) -> int:
     jobs = client.jobs(status=args.status, kind=args.kind, limit=args.limit)
     if args.json:
-        _print_json([j.model_dump(mode="json", exclude={"result"}) for j in jobs])
+        print_json([j.model_dump(mode="json", exclude={"result"}) for j in jobs])
     else:
         print(jobs_table(jobs) if jobs else "no jobs")
     return EXIT_OK
@@ -274,10 +276,10 @@ def run_remote(args: argparse.Namespace) -> int:
         with Client(url, args.api_key, retries=max(0, args.retries)) as client:
             return handlers[args.command](client, args)
     except JobFailed as exc:
-        _print_json(exc.job.model_dump(mode="json", exclude={"result", "children", "table", "curves"}))
+        print_json(exc.job.model_dump(mode="json", exclude={"result", "children", "table", "curves"}))
         return _fail(str(exc), EXIT_FAILED)
     except WaitTimeout as exc:
-        _print_json(exc.job.model_dump(mode="json", exclude={"result", "children", "table", "curves"}))
+        print_json(exc.job.model_dump(mode="json", exclude={"result", "children", "table", "curves"}))
         return _fail(f"{exc}; it keeps running (cvfst status {exc.job.id})", EXIT_FAILED)
     except ApiError as exc:
         if exc.status_code == 422:

@@ -128,3 +128,27 @@ def test_nan_and_infinity_are_rejected():
         ModalAnalysisRequest.model_validate_json('{"slab": {"length": NaN}}')
     with pytest.raises(ValidationError):
         ModalAnalysisRequest.model_validate({"slab": {"youngs_modulus": float("inf")}})
+
+
+def test_the_result_is_written_in_one_piece(monkeypatch):
+    # json.dump writes every token separately: one system call each with unbuffered output (the Docker image's
+    # PYTHONUNBUFFERED=1), tens of milliseconds for a simulation's result.  The text is json.dump's.
+    import io
+
+    from app.cli_remote import print_json
+
+    class Counting(io.StringIO):
+        writes = 0
+
+        def write(self, text):
+            Counting.writes += 1
+            return super().write(text)
+
+    data = {"results": {"mindlin": {"f": [1.5, None, 3], "label": "héave"}}, "n": [[1, 2], []]}
+    out = Counting()
+    monkeypatch.setattr(sys, "stdout", out)
+    print_json(data)
+    expected = io.StringIO()
+    json.dump(data, expected, indent=1)
+    assert Counting.writes == 1
+    assert out.getvalue() == expected.getvalue() + "\n"
