@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -339,8 +339,18 @@ def kirchhoff_forms(slab: Slab) -> tuple[Form, Form]:
 
 
 def _gauss(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
-    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = _leggauss(n)
     return 0.5 * length * (x + 1.0), 0.5 * length * w
+
+
+@lru_cache(maxsize=32)
+def _leggauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [−1, 1] (cached, read-only): an analysis asks for the same three
+    orders six times per theory, 1.5 ms each (an eigen-solution of the companion matrix)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
 
 
 def assemble(basis: PlateBasis, form: Form) -> np.ndarray:

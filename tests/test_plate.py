@@ -209,3 +209,14 @@ def test_thickness_shear_modes_are_flagged_not_reported_as_flexural():
     ts = modes.frequencies_hz[modes.kind == "thickness_shear"]
     f_ts = np.sqrt(12 * slab.shear_factor * slab.shear_modulus / (slab.density * slab.thickness**2)) / (2 * np.pi)
     assert len(ts) > 0 and ts.min() > 0.9 * f_ts
+
+
+def test_the_quadrature_rule_is_computed_once_per_order_and_read_only():
+    from solver.plate import _leggauss
+
+    x, w = _leggauss(37)
+    assert _leggauss(37)[0] is x  # cached: the same arrays
+    ref_x, ref_w = np.polynomial.legendre.leggauss(37)
+    assert np.array_equal(x, ref_x) and np.array_equal(w, ref_w)
+    with pytest.raises(ValueError, match="read-only"):
+        x[0] = 0.0
