@@ -117,7 +117,8 @@ def main() -> None:
         solve = _solve_seconds()
         print(f"cvfst modal (both theories), process: median wall {wall:.2f} s, CPU {cpu:.2f} s of {args.repeat}; "
               f"the solve alone {solve:.2f} s")  # fmt: skip
-        modal = ("app.cli", "app.contract.registry", "app.contract.runners")
+        # the registry names each kind's models: a command imports its own kind's when it validates the request
+        modal = ("app.cli", "app.contract.registry", "app.contract.modal", "app.contract.runners")
         now = _import_seconds(*modal)
         session4 = _import_seconds("scipy.optimize", "scipy.fft", "scipy.special", *modal)
         every = ("solver.simulation", "solver.impact", "app.contract.shaping", "app.contract.costs")
@@ -128,7 +129,7 @@ def main() -> None:
         c_now, c_s4 = _import_cpu(*modal), _import_cpu("scipy.optimize", "scipy.fft", "scipy.special", *modal)
         print(f"  the same as CPU time of the importing process: {c_now:.2f} s; session 4's path {c_s4:.2f} s "
               f"({c_s4 / c_now:.1f} x)")  # fmt: skip
-        spectrum = (*modal, "app.contract.shaping", "solver.records")
+        spectrum = (*modal, "app.contract.signal", "app.contract.shaping", "solver.records")
         sp_now, sp_old = _import_seconds(*spectrum), _import_seconds(*spectrum, "solver.simulation")
         print(f"  imports of cvfst spectrum: {sp_now:.2f} s; with the time stepping (Numba) it loaded before: "
               f"{sp_old:.2f} s ({sp_old / sp_now:.1f} x)")  # fmt: skip
