@@ -24,12 +24,15 @@ COPY alembic.ini ./
 # Editable, so that app.migrate finds alembic.ini and migrations/ next to the code in /app.
 # The kernels are built ahead of time into the image (NUMBA_CACHE_DIR, writable by the service user; generic
 # code for the architecture, so it runs on any host), so that neither a worker nor the first job compiles
-# them; the C compiler that links the build is removed again in the same layer.
+# them; the C compiler that links the build is removed again in the same layer.  The sources' bytecode is
+# compiled here too: PYTHONDONTWRITEBYTECODE (and the service user) keep a process from writing it, and
+# compiling the sources at every start cost `cvfst simulate` about 70 ms.
 RUN pip install --no-deps -e . \
     && useradd --create-home --uid 10001 cvfst \
     && apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc libc6-dev \
     && python -m solver.warmup \
     && apt-get purge -y -qq gcc libc6-dev && apt-get autoremove -y -qq && rm -rf /var/lib/apt/lists/* \
+    && python -m compileall -q app solver worker migrations \
     && mkdir -p /app/var && chown -R cvfst /app/var /app/numba-cache
 USER cvfst
 
