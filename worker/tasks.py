@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 
 from celery.exceptions import Reject, SoftTimeLimitExceeded
 from celery.signals import worker_init, worker_process_init, worker_ready, worker_shutdown
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.contract.registry import public_scenarios, run_with_series
@@ -385,3 +386,12 @@ def _child_init(**_: Any) -> None:
     global WORKER_NAME
     dispose_all()
     WORKER_NAME = f"{socket.gethostname()}:{os.getpid()}"
+    # Open its own connection and run the warm-up simulation once more, so that the first job does not pay
+    # for them (the connection, and the parent's memory this process copies on first touch: ~30 ms of a
+    # first job, 50 ms here).  Either may fail (the database away): the first job then pays, nothing else.
+    try:
+        with session_factory()() as session:  # no retries: a database away must not delay the start
+            session.execute(select(1))
+        run_with_series("simulation", WARM_UP_SIMULATION)
+    except Exception as exc:
+        log.info("pool process warm-up skipped: %r", exc)
