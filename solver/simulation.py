@@ -181,9 +181,17 @@ def car_placement(
     x_front_end = x_front + speed * duration
     if x_front > track.rail_length or x_front_end > track.rail_length:
         what = "the car does" if cars == 1 else f"the {cars}-car train ({span:.2f} m between its end wheelsets) does"
+        # Say which remedy works: at the start already off the rails, only more slabs help.  The longest
+        # duration is rounded down to 0.1 ms, so that the value given validates.
+        longest = np.floor((track.rail_length - x_front) / speed * 1e4) / 1e4
+        remedy = (
+            f"add slabs or shorten the duration to at most {longest:g} s"
+            if x_front <= track.rail_length
+            else f"add slabs (it starts with its leading wheelset at x = {x_front:.2f} m)"
+        )
         raise ValueError(
             f"{what} not fit on the track: its leading wheelset would reach x = {x_front_end:.2f} m "
-            f"but the rails end at {track.rail_length:.2f} m; add slabs or shorten the duration"
+            f"but the rails end at {track.rail_length:.2f} m; {remedy}"
         )
     return Placement(x_rear, x_front, x_front_end, float(duration), int(observe_slab), cars, car_length)
 

@@ -181,6 +181,22 @@ def test_bad_simulation_requests_name_the_field(patch, field, needle):
     assert any(loc == field and needle in msg for loc, msg in errors), errors
 
 
+def test_a_run_off_the_rails_says_which_remedy_works():
+    # Too long a run: the message gives the longest duration that fits, which then validates as given (and
+    # 1 % more does not); a train that is off the rails at its start: only more slabs help.
+    import re
+
+    (msg,) = [m for loc, m in _errors(SimulationRequest, {"speed": 22.22, "duration": 5.0}) if loc == "duration"]
+    longest = float(re.search(r"shorten the duration to at most ([0-9.e+-]+) s", msg).group(1))
+    assert 0.5 < longest < 5.0, msg
+    SimulationRequest.model_validate({"speed": 22.22, "duration": longest})
+    assert _errors(SimulationRequest, {"speed": 22.22, "duration": longest * 1.01})
+    train = {"speed": 22.22, "cars": 6, "duration": 0.01, "track": {"n_slabs": 3}}
+    msgs = [m for _, m in _errors(SimulationRequest, train)]
+    assert any("add slabs (it starts with its leading wheelset at" in m for m in msgs), msgs
+    assert not any("shorten the duration" in m for m in msgs), msgs
+
+
 def test_stability_estimate_is_the_one_simulate_reports(cli_simulation):
     result, _ = cli_simulation
     request = SimulationRequest.model_validate(SHORT)
