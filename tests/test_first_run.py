@@ -18,6 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # Runs ``cvfst simulate REQUEST`` through the CLI's entry point in this interpreter, then prints which kernels
@@ -54,7 +56,10 @@ def _first_run(tmp_path: Path, **extra: str) -> tuple[dict, dict[str, int], dict
     cache = tmp_path / "kernel-cache"  # empty: the warm-up below fills it, as make install does
     cache.mkdir()
     env = _env(cache, **extra)
-    subprocess.run([sys.executable, "-m", "solver.warmup"], cwd=ROOT, env=env, check=True, timeout=600)
+    command = [sys.executable, "-m", "solver.warmup"]
+    warmup = subprocess.run(command, cwd=ROOT, env=env, check=True, timeout=600, capture_output=True, text=True)
+    if "no ahead-of-time build (" in warmup.stdout and not os.environ.get("CI"):
+        pytest.skip(f"this machine cannot build the kernels ahead of time: {warmup.stdout.strip()}")
     warmed = _cache_files(cache)
     # A request unlike the warm-up's (random irregularity, three slabs, another speed): the same types.
     request = tmp_path / "simulation.json"

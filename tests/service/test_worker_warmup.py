@@ -4,7 +4,10 @@ was submitted, and the first job compiles nothing."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+import pytest
 
 from .conftest import SHORT_SIMULATION, serve_stack, service_env, start_worker, wait_for
 
@@ -17,6 +20,8 @@ def test_a_worker_builds_the_kernels_before_its_first_job(tmp_path: Path):
     worker = start_worker(env, log, "warm")
     try:
         wait_for(lambda: "kernels ready" in log.read_text(), 240, 0.5, what=f"the worker's warm-up\n{worker.tail()}")
+        if "no ahead-of-time build (" in log.read_text() and not os.environ.get("CI"):
+            pytest.skip("this machine cannot build the kernels ahead of time (no C compiler?)")
         built = [p.name for p in cache.glob("_cvfst_kernels_*")]
         assert len(built) == 1, sorted(p.name for p in cache.rglob("*"))
         assert "kernels ready (aot)" in log.read_text(), worker.tail()
