@@ -46,6 +46,17 @@ def _run_scenario(kind: str, path: str, series: str | None = None) -> int:
     except ValidationError as exc:
         print(f"cvfst: invalid request:\n{format_validation_error(exc)}", file=sys.stderr)
         return 2
+    # the runs that step with the compiled kernels: a simulation, a hammer test of the mounted track
+    if kind == "simulation" or (kind == "impact_test" and getattr(request, "mounted", False)):
+        from solver.warmup import will_compile
+
+        if will_compile():  # say why the first run of an install that skipped the warm-up is slow
+            print(
+                "cvfst: compiling the time-stepping kernels first (once, about 20 s; "
+                "`python -m solver.warmup` builds them ahead of time)",
+                file=sys.stderr,
+                flush=True,
+            )
     result, arrays = run_with_series(kind, request)
     for warning in result.get("warnings", []):
         print(f"cvfst: warning: {warning['msg']}", file=sys.stderr)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import subprocess
 import time
 
-__all__ = ["build_ahead_of_time", "compile_kernels", "prepare"]
+__all__ = ["build_ahead_of_time", "compile_kernels", "prepare", "will_compile"]
 
 
 def compile_kernels() -> float:
@@ -41,6 +41,30 @@ def compile_kernels() -> float:
     hammer = parked_system(track)
     zhai_integrate(hammer, np.zeros(hammer.n_dof), 5e-5, 2, lambda k, X, V, A, state: None)
     return time.perf_counter() - t0
+
+
+def will_compile() -> bool:
+    """Whether running the kernels in this process would compile them first (about 20 s): no ahead-of-time
+    build is loaded and Numba's cache holds no compiled code of a kernel for the present source.
+
+    Reads Numba's cache index through its (private) cache object; where that is not there, says False
+    rather than guess.
+    """
+    from . import _kernels
+
+    if _kernels.KERNELS != "jit":
+        return False
+    for name in _kernels.ENTRIES:
+        kernel = getattr(_kernels, name)
+        if kernel.signatures:  # compiled (or loaded) in this process already
+            continue
+        try:
+            cached = kernel._cache._cache_file._load_index()  # {} when absent or stale (another source)
+        except Exception:
+            return False
+        if not cached:
+            return True
+    return False
 
 
 def build_ahead_of_time() -> str:

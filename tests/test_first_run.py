@@ -42,6 +42,9 @@ print(json.dumps({"code": code, "kernels": _kernels.KERNELS, "stats": stats,
 """
 
 
+COMPILING = "compiling the time-stepping kernels first"
+
+
 def _env(cache: Path, **extra: str) -> dict[str, str]:
     keep = {k: v for k, v in os.environ.items() if not k.startswith(("CVFST_", "NUMBA_"))}
     return keep | {"NUMBA_CACHE_DIR": str(cache), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"} | extra
@@ -70,6 +73,7 @@ def _first_run(tmp_path: Path, **extra: str) -> tuple[dict, dict[str, int], dict
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout.splitlines()[-1])
     assert out["code"] == 0, done.stderr
+    assert COMPILING not in done.stderr  # the CLI's notice: nothing to compile
     return out, warmed, _cache_files(cache)
 
 
@@ -90,3 +94,35 @@ def test_with_the_jit_the_first_simulation_loads_every_kernel_from_the_cache(tmp
     for name, counts in out["stats"].items():
         assert counts["misses"] == 0 and counts["hits"] >= 1, (name, counts)
     assert after == warmed  # a compile would have written its result
+
+
+def test_without_the_warmup_the_cli_says_that_it_compiles_first(tmp_path: Path):
+    # An empty cache and the JIT (an install that skipped the warm-up, or a machine without a C compiler):
+    # the check says a compile is coming, without compiling anything itself; in this checkout, which
+    # make install prepared, it says nothing is.
+    cache = tmp_path / "kernel-cache"
+    cache.mkdir()
+    check = [sys.executable, "-c", "from solver.warmup import will_compile; print(will_compile())"]
+    prepared = {k: v for k, v in os.environ.items() if not k.startswith("CVFST_")}
+    for env, expected in ((_env(cache, CVFST_KERNELS="jit"), "True"), (prepared, "False")):
+        done = subprocess.run(check, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == expected, (done.stdout, done.stderr)
+    assert not [p for p in cache.rglob("*") if p.is_file()], "the check compiled something"
+
+
+def test_the_cli_gives_the_notice_when_a_compile_is_coming(tmp_path: Path, monkeypatch, capsys):
+    # will_compile itself is checked above; here the CLI's use of it: the notice before a simulation's
+    # first step, none for a run that does not step with the kernels (a bare slab's hammer test).
+    from app.cli import main
+    from solver import warmup
+
+    monkeypatch.setattr(warmup, "will_compile", lambda: True)
+    sim = tmp_path / "sim.json"
+    sim.write_text(json.dumps({"speed": 22.22, "duration": 0.002, "track": {"n_slabs": 3, "slab_cutoff_hz": 100}}))
+    hit = tmp_path / "hit.json"
+    hit.write_text(json.dumps({"track": {"n_slabs": 1, "slab_cutoff_hz": 100}, "duration": 0.005}))
+    assert main(["simulate", str(sim)]) == 0
+    assert COMPILING in capsys.readouterr().err
+    assert main(["impact", str(hit)]) == 0
+    assert COMPILING not in capsys.readouterr().err
