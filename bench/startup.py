@@ -129,11 +129,8 @@ def _reference_process(tmp: Path, cli: list[str], repeat: int) -> None:
 
 def _fresh_worker_jobs(tmp: Path) -> None:
     """A fresh ``cvfst serve``'s first and second simulation jobs (run times, s)."""
-    from datetime import datetime
-
-    import httpx
-
     from bench.service import start_service, stop_service
+    from cvfst.client import Client
 
     cache = tmp / "worker-cache"
     cache.mkdir()
@@ -142,19 +139,14 @@ def _fresh_worker_jobs(tmp: Path) -> None:
     proc, url = start_service(tmp, workers=1, env=env)
     runs = []
     try:
-        for seed in (1, 2):  # two designs (no de-duplication of the second)
-            body = {**SIM, "irregularity": {"type": "random", "seed": seed}}
-            job = httpx.post(f"{url}/v1/simulations", json=body, timeout=30).json()
-            while job["status"] not in ("succeeded", "failed", "cancelled"):
-                time.sleep(0.2)
-                job = httpx.get(f"{url}/v1/jobs/{job['id']}", timeout=30).json()
-            if job["status"] != "succeeded":
-                raise SystemExit(f"job {job['id']} {job['status']}: {job.get('error')}")
-            if not runs:
-                print(f"fresh cvfst serve, empty kernel cache: first job done {time.perf_counter() - t0:.1f} s "
-                      "after the start (the worker builds the kernels before it takes a job)")  # fmt: skip
-            start, end = (datetime.fromisoformat(job[k]) for k in ("started_at", "finished_at"))
-            runs.append((end - start).total_seconds())
+        with Client(url, timeout=30) as client:
+            for seed in (1, 2):  # two designs (no de-duplication of the second)
+                body = {**SIM, "irregularity": {"type": "random", "seed": seed}}
+                job = client.simulation(body, wait=True, timeout=600)  # JobFailed if it did not succeed
+                if not runs:
+                    print(f"fresh cvfst serve, empty kernel cache: first job done {time.perf_counter() - t0:.1f} s "
+                          "after the start (the worker builds the kernels before it takes a job)")  # fmt: skip
+                runs.append((job.finished_at - job.started_at).total_seconds())
     finally:
         stop_service(proc)
     print(f"  its first simulation job ran {runs[0]:.2f} s, the second {runs[1]:.2f} s "
